@@ -1,0 +1,154 @@
+//! Command-line interface: the arguments of every `vfad` command, parsed and checked before anything is
+//! opened (phase 1 of the two-phase start).
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand};
+
+/// The default take replayed by a bare `vfad --backend replay`, relative to the working directory (the
+/// repository root in the README's quick start) — see `fixtures/README.md`.
+pub const DEFAULT_TAKE: &str = "fixtures/takes/default.mcap";
+
+#[derive(Debug, Parser)]
+#[command(name = "vfad", version, about = "Versatile Face Animator capture daemon: RGBD face video in, deformed avatar meshes out")]
+#[command(args_conflicts_with_subcommands = true)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Command>,
+    #[command(flatten)]
+    pub run: RunArgs,
+    /// More log output (-v info, -vv debug); RUST_LOG overrides.
+    #[arg(short, long, global = true, action = clap::ArgAction::Count)]
+    pub verbose: u8,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Run the pipeline (the default when no command is given).
+    Run(RunArgs),
+    /// Show what a recording or calibration file holds.
+    Inspect(InspectArgs),
+    /// Record any backend into a native MCAP take.
+    Record(RecordArgs),
+    /// Write PNGs of colour, colourised depth and depth registered onto colour, for a person to look at.
+    ExportFrames(ExportFramesArgs),
+    /// Turn an RGBD image sequence from any camera into an MCAP take the replay backend plays.
+    ImportFrames(ImportFramesArgs),
+    /// List the capture backends compiled into this binary.
+    Devices,
+    /// Time the hot paths and compare them with a reference.
+    Bench(BenchArgs),
+}
+
+/// Which backend to open and how.
+#[derive(Debug, Clone, Args)]
+pub struct SourceArgs {
+    /// Capture backend: see `vfad devices`.
+    #[arg(long, default_value = "replay")]
+    pub backend: String,
+    /// Recording to play (replay backend).
+    #[arg(long)]
+    pub input: Option<PathBuf>,
+    /// Replay pacing: `realtime`, `max`, or a factor like `2x`.
+    #[arg(long)]
+    pub speed: Option<String>,
+    /// Start the recording again at its end.
+    #[arg(long = "loop")]
+    pub looping: bool,
+    /// Backend-specific `key=value` settings.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub settings: Vec<String>,
+}
+
+#[derive(Debug, Clone, Args)]
+pub struct RunArgs {
+    #[command(flatten)]
+    pub source: SourceArgs,
+    /// Stop after this many captures.
+    #[arg(long)]
+    pub frames: Option<u64>,
+    /// Print one JSON object per capture and a JSON summary instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct InspectArgs {
+    /// A recording (.mcap or k4arecorder .mkv).
+    #[arg(required_unless_present = "calibration", conflicts_with = "calibration")]
+    pub file: Option<PathBuf>,
+    /// An Azure Kinect factory calibration JSON instead of a recording.
+    #[arg(long)]
+    pub calibration: Option<PathBuf>,
+    /// Depth mode to derive the intrinsics for (default: the recording's, or NFOV_UNBINNED).
+    #[arg(long)]
+    pub depth_mode: Option<String>,
+    /// Colour resolution to derive the intrinsics for (default: the recording's, or 720P).
+    #[arg(long)]
+    pub color_resolution: Option<String>,
+    /// Print JSON (schema: docs/inspect-json.md).
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct RecordArgs {
+    #[command(flatten)]
+    pub source: SourceArgs,
+    /// The MCAP file to write.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Stop after this many captures.
+    #[arg(long)]
+    pub frames: Option<u64>,
+}
+
+#[derive(Debug, Args)]
+pub struct ExportFramesArgs {
+    /// A recording (.mcap or .mkv).
+    pub file: PathBuf,
+    /// Output directory (created).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Capture index range `a..b` (end exclusive), `a..` or a single index.
+    #[arg(long)]
+    pub frames: Option<String>,
+}
+
+#[derive(Debug, Args)]
+pub struct ImportFramesArgs {
+    /// Glob of colour images (PNG or JPEG), sorted by name, e.g. 'take/*.jpg'.
+    #[arg(long)]
+    pub color: String,
+    /// Glob of 16-bit (or 8-bit) greyscale depth PNGs, sorted by name, one per colour image.
+    #[arg(long)]
+    pub depth: String,
+    /// Millimetres per depth unit (RealSense: 1.0 at the default 1 mm scale; phones often 0.1 or 1.0).
+    #[arg(long)]
+    pub depth_scale: f64,
+    /// Colour intrinsics `fx,fy,cx,cy` in pixels.
+    #[arg(long)]
+    pub intrinsics: String,
+    /// Depth intrinsics `fx,fy,cx,cy` when depth is not aligned to colour (default: aligned).
+    #[arg(long)]
+    pub depth_intrinsics: Option<String>,
+    /// Colour-from-depth translation `x,y,z` in millimetres when depth has its own camera (default 0).
+    #[arg(long, allow_hyphen_values = true)]
+    pub depth_to_color_mm: Option<String>,
+    /// Frames per second of the sequence.
+    #[arg(long)]
+    pub fps: f64,
+    /// The MCAP file to write.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// What to time: `decode`.
+    #[arg(default_value = "decode")]
+    pub what: String,
+    /// Iterations per measurement.
+    #[arg(long, default_value_t = 50)]
+    pub iterations: u32,
+}

@@ -1,0 +1,85 @@
+//! `vfad bench`: the figures that matter, printed. Criterion benches (`cargo bench`) hold the
+//! comparisons against reference implementations.
+
+use std::time::Instant;
+
+use anyhow::bail;
+use vfa_backend::{Image, PixelFormat, Timestamp};
+
+use crate::cli::BenchArgs;
+use crate::color::{ColorDecoder, RgbImage};
+
+/// A 1280×720 test frame: the real Azure Kinect JPEG when `../shared/data` is there, else a synthetic
+/// textured frame encoded at quality 90 (documented in the output, since timings differ).
+pub fn sample_720p_jpeg() -> (Vec<u8>, &'static str) {
+    let real = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/k4a/pyk4a-recording/recording.mkv");
+    if let Ok(mut reader) = vfa_replay::open_recording(&real) {
+        if let Ok(Some(capture)) = reader.next_capture() {
+            if let Some(color) = capture.color.filter(|c| c.format == PixelFormat::Mjpeg) {
+                return (color.data, "real Azure Kinect 720p MJPEG frame");
+            }
+        }
+    }
+    (synthetic_jpeg(1280, 720), "synthetic 720p JPEG (quality 90)")
+}
+
+pub fn synthetic_jpeg(width: u32, height: u32) -> Vec<u8> {
+    let mut rgb = Vec::with_capacity((width * height * 3) as usize);
+    let mut state = 0x2545_f491_u32;
+    for y in 0..height {
+        for x in 0..width {
+            state ^= state << 13;
+            state ^= state >> 17;
+            state ^= state << 5;
+            let noise = (state & 31) as u8;
+            rgb.extend_from_slice(&[(x % 256) as u8 ^ noise, (y % 256) as u8, ((x + y) % 256) as u8 / 2 + noise]);
+        }
+    }
+    let mut jpeg = Vec::new();
+    // Encoding a buffer we just built cannot fail except on allocation.
+    let _ = image::codecs::jpeg::JpegEncoder::new_with_quality(&mut jpeg, 90).encode(&rgb, width, height, image::ExtendedColorType::Rgb8);
+    jpeg
+}
+
+fn time_ms(iterations: u32, mut f: impl FnMut()) -> (f64, f64) {
+    f(); // warm-up
+    let mut samples: Vec<f64> = (0..iterations)
+        .map(|_| {
+            let t = Instant::now();
+            f();
+            t.elapsed().as_secs_f64() * 1e3
+        })
+        .collect();
+    samples.sort_by(f64::total_cmp);
+    (samples[samples.len() / 2], samples[0])
+}
+
+pub fn bench(args: &BenchArgs) -> anyhow::Result<()> {
+    match args.what.as_str() {
+        "decode" => bench_decode(args.iterations.max(1)),
+        other => bail!("unknown benchmark `{other}`: expected `decode`"),
+    }
+}
+
+fn bench_decode(iterations: u32) -> anyhow::Result<()> {
+    let decoder = ColorDecoder::new();
+    let mut out = RgbImage::default();
+    let (jpeg, what) = sample_720p_jpeg();
+    let mjpeg = Image::new(PixelFormat::Mjpeg, 1280, 720, jpeg, Timestamp::default())?;
+    decoder.decode_into(&mjpeg, &mut out)?;
+    let (median, best) = time_ms(iterations, || {
+        let _ = decoder.decode_into(&mjpeg, &mut out);
+    });
+    println!("mjpeg 1280x720 → rgb ({what}): median {median:.2} ms, best {best:.2} ms ({:.0} fps single-threaded)", 1e3 / median);
+    for format in [PixelFormat::Nv12, PixelFormat::Yuy2] {
+        let len = format.expected_len(1280, 720).unwrap_or(0);
+        let data: Vec<u8> = (0..len).map(|i| (i % 251) as u8).collect();
+        let image = Image::new(format, 1280, 720, data, Timestamp::default())?;
+        let (median, best) = time_ms(iterations, || {
+            let _ = decoder.decode_into(&image, &mut out);
+        });
+        println!("{} 1280x720 → rgb: median {median:.2} ms, best {best:.2} ms", format.name());
+    }
+    println!("(comparison with the jpeg-decoder crate on the same frame: `cargo bench --bench decode`)");
+    Ok(())
+}

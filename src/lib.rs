@@ -1,0 +1,14 @@
+//! vfad drives an arbitrary 3D avatar from an RGBD video of a face and publishes the deformed mesh to
+//! shared memory.
+//!
+//! The binary's commands live in [`commands`]; the stages they run are the other modules, and
+//! [`pipeline`] is the only place that owns threads.
+
+pub mod capture_facts;
+pub mod cli;
+pub mod color;
+pub mod commands;
+pub mod depth_stats;
+pub mod pipeline;
+pub mod registry;
+pub mod viz;

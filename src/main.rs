@@ -1,0 +1,46 @@
+//! The `vfad` binary: parse the command line, run the command, choose the exit code.
+
+use std::process::ExitCode;
+
+use clap::Parser;
+use vfad::cli::{Cli, Command};
+use vfad::commands;
+
+/// Exit codes, chosen here and only here.
+const EXIT_OK: u8 = 0;
+/// The command failed (bad input, device error); the message says why.
+const EXIT_FAILURE: u8 = 1;
+/// The run ended, but a fatal capture error cut it short.
+const EXIT_STREAM_ERROR: u8 = 3;
+
+fn init_logging(verbose: u8) {
+    let default = match verbose {
+        0 => "warn",
+        1 => "info",
+        _ => "debug",
+    };
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or(default)).format_timestamp_millis().init();
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    init_logging(cli.verbose);
+    let result = match &cli.command {
+        None => commands::run::run(&cli.run).map(|s| s.stopped_by_error.is_some()),
+        Some(Command::Run(args)) => commands::run::run(args).map(|s| s.stopped_by_error.is_some()),
+        Some(Command::Inspect(args)) => commands::inspect::inspect(args).map(|()| false),
+        Some(Command::Record(args)) => commands::record::record(args).map(|()| false),
+        Some(Command::ExportFrames(args)) => commands::export_frames::export_frames(args).map(|()| false),
+        Some(Command::ImportFrames(args)) => commands::import_frames::import_frames(args).map(|()| false),
+        Some(Command::Devices) => commands::devices().map(|()| false),
+        Some(Command::Bench(args)) => commands::bench::bench(args).map(|()| false),
+    };
+    match result {
+        Ok(false) => ExitCode::from(EXIT_OK),
+        Ok(true) => ExitCode::from(EXIT_STREAM_ERROR),
+        Err(e) => {
+            eprintln!("vfad: error: {e:#}");
+            ExitCode::from(EXIT_FAILURE)
+        }
+    }
+}
