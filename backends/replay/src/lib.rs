@@ -12,6 +12,8 @@ mod pacing;
 mod source;
 
 pub use backend::{open_recording, RecordingFormat, ReplayBackend};
+pub use mcap::McapReader;
+pub use mkv::MkvReader;
 pub use config::ReplayConfig;
 pub use pacing::{Pacer, Speed};
 pub use source::RecordingReader;

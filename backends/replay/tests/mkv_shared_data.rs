@@ -1,5 +1,6 @@
 //! The real pyk4a k4arecorder recording read through the public `MkvReader` API, against the values
 //! pyk4a's own playback tests and ../shared/notes/data.md §1 state.
+#![allow(clippy::unwrap_used)] // tests may abort
 
 use std::path::PathBuf;
 
@@ -7,7 +8,10 @@ use vfa_backend::{PixelFormat, StreamKind};
 use vfa_replay::mkv::MkvReader;
 use vfa_replay::RecordingReader;
 
-const RECORDING: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data/k4a/pyk4a-recording/recording.mkv");
+const RECORDING: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../../../shared/data/k4a/pyk4a-recording/recording.mkv"
+);
 
 /// The recording's path, or `None` (skip) when shared data is absent — unless `VFAD_REQUIRE_SHARED_DATA=1`.
 fn shared_data_recording() -> Option<PathBuf> {
@@ -16,7 +20,10 @@ fn shared_data_recording() -> Option<PathBuf> {
         return Some(path);
     }
     if std::env::var("VFAD_REQUIRE_SHARED_DATA").as_deref() == Ok("1") {
-        panic!("shared data {} is required (VFAD_REQUIRE_SHARED_DATA=1) but missing", path.display());
+        panic!(
+            "shared data {} is required (VFAD_REQUIRE_SHARED_DATA=1) but missing",
+            path.display()
+        );
     }
     eprintln!("skipping: shared data {} not available", path.display());
     None
@@ -28,14 +35,22 @@ fn close(actual: f32, expected: f32, tolerance: f32) -> bool {
 
 #[test]
 fn shared_data_recording_device_info_and_calibration() {
-    let Some(path) = shared_data_recording() else { return };
+    let Some(path) = shared_data_recording() else {
+        return;
+    };
     let reader = MkvReader::open(&path).unwrap();
     let info = reader.info();
     assert_eq!(info.backend, "replay");
     assert_eq!(info.name, "recording.mkv");
     assert_eq!(info.serial, "001514394512");
-    assert_eq!(info.firmware.get("color").map(String::as_str), Some("1.6.110"));
-    assert_eq!(info.firmware.get("depth").map(String::as_str), Some("1.6.79"));
+    assert_eq!(
+        info.firmware.get("color").map(String::as_str),
+        Some("1.6.110")
+    );
+    assert_eq!(
+        info.firmware.get("depth").map(String::as_str),
+        Some("1.6.79")
+    );
     let p = &info.properties;
     assert_eq!(p["container"], "k4arecorder-mkv");
     assert_eq!(p["depth_mode"], "NFOV_UNBINNED");
@@ -49,20 +64,39 @@ fn shared_data_recording_device_info_and_calibration() {
     assert_eq!(p["writing_app"], "k4arecord-1.4.1");
 
     let color = info.stream(StreamKind::Color).unwrap();
-    assert_eq!((color.format, color.width, color.height, color.fps), (Some(PixelFormat::Mjpeg), 1280, 720, 5.0));
+    assert_eq!(
+        (color.format, color.width, color.height, color.fps),
+        (Some(PixelFormat::Mjpeg), 1280, 720, 5.0)
+    );
     let depth = info.stream(StreamKind::Depth).unwrap();
-    assert_eq!((depth.format, depth.width, depth.height, depth.fps), (Some(PixelFormat::Depth16), 640, 576, 5.0));
+    assert_eq!(
+        (depth.format, depth.width, depth.height, depth.fps),
+        (Some(PixelFormat::Depth16), 640, 576, 5.0)
+    );
     let ir = info.stream(StreamKind::Ir).unwrap();
-    assert_eq!((ir.format, ir.width, ir.height), (Some(PixelFormat::Ir16), 640, 576));
+    assert_eq!(
+        (ir.format, ir.width, ir.height),
+        (Some(PixelFormat::Ir16), 640, 576)
+    );
     assert!(info.stream(StreamKind::Imu).is_some());
 
     // Derived NFOV_UNBINNED intrinsics (data.md §1.3): fx 504.6076, fy 504.7325, cx 332.7811, cy 348.8297.
     let cal = reader.calibration();
     let k = &cal.depth.intrinsics;
     assert_eq!((k.width, k.height), (640, 576));
-    assert!(close(k.fx, 504.6076, 1e-3) && close(k.fy, 504.7325, 1e-3), "{k:?}");
-    assert!(close(k.cx, 332.7811, 1e-3) && close(k.cy, 348.8297, 1e-3), "{k:?}");
-    assert!(close(cal.color.intrinsics.fx, 611.7953, 1e-3), "{:?}", cal.color.intrinsics);
+    assert!(
+        close(k.fx, 504.6076, 1e-3) && close(k.fy, 504.7325, 1e-3),
+        "{k:?}"
+    );
+    assert!(
+        close(k.cx, 332.7811, 1e-3) && close(k.cy, 348.8297, 1e-3),
+        "{k:?}"
+    );
+    assert!(
+        close(cal.color.intrinsics.fx, 611.7953, 1e-3),
+        "{:?}",
+        cal.color.intrinsics
+    );
     // The attachment is the compact 3,900-byte JSON, kept verbatim.
     assert_eq!(cal.factory_json.as_ref().map(String::len), Some(3900));
     assert_eq!(reader.capture_count(), None);
@@ -70,14 +104,22 @@ fn shared_data_recording_device_info_and_calibration() {
 
 #[test]
 fn shared_data_recording_has_one_capture_with_known_pixels() {
-    let Some(path) = shared_data_recording() else { return };
+    let Some(path) = shared_data_recording() else {
+        return;
+    };
     let mut reader = MkvReader::open(&path).unwrap();
     let capture = reader.next_capture().unwrap().expect("one capture");
-    assert!(reader.next_capture().unwrap().is_none(), "exactly one capture");
+    assert!(
+        reader.next_capture().unwrap().is_none(),
+        "exactly one capture"
+    );
 
     // 463945 µs cluster time + 336277 µs start offset.
     let color = capture.color.as_ref().unwrap();
-    assert_eq!((color.format, color.width, color.height), (PixelFormat::Mjpeg, 1280, 720));
+    assert_eq!(
+        (color.format, color.width, color.height),
+        (PixelFormat::Mjpeg, 1280, 720)
+    );
     assert_eq!(color.data.len(), 217_095);
     assert_eq!(&color.data[..4], &[0xFF, 0xD8, 0xFF, 0xDB]);
     assert_eq!(&color.data[color.data.len() - 2..], &[0xFF, 0xD9]);
@@ -85,7 +127,10 @@ fn shared_data_recording_has_one_capture_with_known_pixels() {
     assert_eq!(color.timestamp.host_ns, 0);
 
     let depth = capture.depth.as_ref().unwrap();
-    assert_eq!((depth.format, depth.width, depth.height), (PixelFormat::Depth16, 640, 576));
+    assert_eq!(
+        (depth.format, depth.width, depth.height),
+        (PixelFormat::Depth16, 640, 576)
+    );
     assert_eq!(depth.timestamp.device_ns, 800_222_000);
     // Big-endian in the file; reading it without the swap would give 37639.
     assert_eq!(depth.u16_at(320, 288), Some(1939));
@@ -95,14 +140,23 @@ fn shared_data_recording_has_one_capture_with_known_pixels() {
     assert_eq!(values.iter().filter(|v| **v != 0).count(), 281_945);
 
     let ir = capture.ir.as_ref().unwrap();
-    assert_eq!((ir.format, ir.width, ir.height), (PixelFormat::Ir16, 640, 576));
+    assert_eq!(
+        (ir.format, ir.width, ir.height),
+        (PixelFormat::Ir16, 640, 576)
+    );
     assert_eq!(ir.u16_at(320, 288), Some(399));
-    assert_eq!(ir.as_u16().unwrap().iter().filter(|v| **v == 65535).count(), 9_809);
+    assert_eq!(
+        ir.as_u16().unwrap().iter().filter(|v| **v == 65535).count(),
+        9_809
+    );
     assert_eq!(capture.device_timestamp_ns(), Some(800_222_000));
 
     assert_eq!(capture.imu.len(), 1);
     let s = &capture.imu[0];
-    assert_eq!((s.accel_timestamp_ns, s.gyro_timestamp_ns), (336_277_000, 336_277_000));
+    assert_eq!(
+        (s.accel_timestamp_ns, s.gyro_timestamp_ns),
+        (336_277_000, 336_277_000)
+    );
     let expected_accel = [-2.888193f32, -0.193805, -9.437137];
     for (a, e) in s.accel_m_per_s2.iter().zip(expected_accel) {
         assert!(close(*a, e, 1e-5), "{:?}", s.accel_m_per_s2);
@@ -114,7 +168,10 @@ fn shared_data_recording_has_one_capture_with_known_pixels() {
     assert!(s.temperature_c.is_nan());
 
     reader.rewind().unwrap();
-    let again = reader.next_capture().unwrap().expect("capture after rewind");
+    let again = reader
+        .next_capture()
+        .unwrap()
+        .expect("capture after rewind");
     assert_eq!(again.color, capture.color);
     assert_eq!(again.depth, capture.depth);
     assert_eq!(again.ir, capture.ir);
@@ -125,13 +182,18 @@ fn shared_data_recording_has_one_capture_with_known_pixels() {
 
 #[test]
 fn shared_data_recording_from_bytes_matches_open() {
-    let Some(path) = shared_data_recording() else { return };
+    let Some(path) = shared_data_recording() else {
+        return;
+    };
     let bytes = std::fs::read(&path).unwrap();
     let mut from_bytes = MkvReader::from_bytes("recording.mkv", bytes).unwrap();
     let mut opened = MkvReader::open(&path).unwrap();
     assert_eq!(from_bytes.info(), opened.info());
     assert_eq!(from_bytes.calibration(), opened.calibration());
-    assert_eq!(from_bytes.next_capture().unwrap().unwrap().depth, opened.next_capture().unwrap().unwrap().depth);
+    assert_eq!(
+        from_bytes.next_capture().unwrap().unwrap().depth,
+        opened.next_capture().unwrap().unwrap().depth
+    );
 }
 
 #[test]

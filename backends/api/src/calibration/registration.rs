@@ -251,15 +251,10 @@ impl DepthToColor {
         if u_max - u_min > MAX_TRIANGLE_SPAN_PX || v_max - v_min > MAX_TRIANGLE_SPAN_PX {
             return;
         }
-        let (cw, ch) = (self.color.width as f32, self.color.height as f32);
-        // Pixel centres are at integer coordinates; clamp before converting so huge values cannot overflow.
-        // The box is widened by the same slack as the edge test so a vertex a hair off a pixel centre
-        // still covers it.
-        let slack = EDGE_TOLERANCE;
-        let x0 = (u_min - slack).ceil().clamp(0.0, cw) as usize;
-        let x1 = ((u_max + slack).floor() + 1.0).clamp(0.0, cw) as usize;
-        let y0 = (v_min - slack).ceil().clamp(0.0, ch) as usize;
-        let y1 = ((v_max + slack).floor() + 1.0).clamp(0.0, ch) as usize;
+        // Pixel centres are at integer coordinates. The box is widened by the same slack as the edge test
+        // so a vertex a hair off a pixel centre still covers it.
+        let (x0, x1) = pixel_span(u_min - EDGE_TOLERANCE, u_max + EDGE_TOLERANCE, self.color.width);
+        let (y0, y1) = pixel_span(v_min - EDGE_TOLERANCE, v_max + EDGE_TOLERANCE, self.color.height);
         let inv_area = 1.0 / area;
         let stride = self.color.width as usize;
         for y in y0..y1 {
@@ -284,6 +279,21 @@ impl DepthToColor {
             }
         }
     }
+}
+
+/// The integer coordinates in [lo, hi] ∩ [0, size), as a half-open range. Clamping first makes plain
+/// truncation a floor, which avoids a libm call per triangle on baseline x86-64.
+#[inline]
+fn pixel_span(lo: f32, hi: f32, size: u32) -> (usize, usize) {
+    let size_f = size as f32;
+    if !(hi >= 0.0 && lo < size_f) {
+        return (0, 0);
+    }
+    let lo = lo.max(0.0);
+    let lo_floor = lo as u32;
+    let first = if (lo_floor as f32) < lo { lo_floor + 1 } else { lo_floor };
+    let end = (hi.min(size_f - 1.0) as u32) + 1;
+    (first as usize, end as usize)
 }
 
 /// Twice the signed area of (p, q, (x, y)).
@@ -415,6 +425,18 @@ mod tests {
     }
 
     #[test]
+    fn pixel_span_is_ceil_to_floor_clamped() {
+        assert_eq!(pixel_span(0.2, 2.9, 10), (1, 3));
+        assert_eq!(pixel_span(-3.5, 1.0, 10), (0, 2));
+        assert_eq!(pixel_span(2.0, 2.0, 10), (2, 3));
+        assert_eq!(pixel_span(2.1, 2.9, 10), (3, 3));
+        assert_eq!(pixel_span(8.5, 40.0, 10), (9, 10));
+        assert_eq!(pixel_span(-5.0, -0.1, 10), (0, 0));
+        assert_eq!(pixel_span(10.0, 12.0, 10), (0, 0));
+        assert_eq!(pixel_span(f32::NAN, 1.0, 10), (0, 0));
+    }
+
+    #[test]
     fn point_cloud_is_ray_times_depth() {
         let k = Intrinsics::pinhole(8, 6, 10.0, 10.0, 3.5, 2.5);
         let reg = DepthToColor::new(&Calibration::pinhole(k, k, Extrinsics::IDENTITY)).unwrap();
@@ -445,30 +467,5 @@ mod tests {
         )
         .unwrap();
         assert!(DepthToColor::new(&off).is_err());
-    }
-}
-#[cfg(test)]
-mod timing_tmp {
-    #[test]
-    fn timing_tmp() {
-        use super::*;
-        let json = super::super::test_support::real_calibration_json().unwrap();
-        for (dm, cr) in [(super::super::DepthMode::NfovUnbinned, super::super::ColorResolution::R720p), (super::super::DepthMode::WfovUnbinned, super::super::ColorResolution::R2160p)] {
-            let cal = Calibration::from_factory_json(&json, dm, cr).unwrap();
-            let t = std::time::Instant::now();
-            let reg = DepthToColor::new(&cal).unwrap();
-            let build = t.elapsed();
-            let (w, h) = reg.depth_size();
-            let depth: Vec<u16> = (0..(w * h) as usize).map(|i| 800 + ((i % w as usize) as u16) ).collect();
-            let mut out = Vec::new();
-            reg.register_into(&depth, &mut out).unwrap();
-            let t = std::time::Instant::now();
-            for _ in 0..10 { reg.register_into(&depth, &mut out).unwrap(); }
-            let reg_t = t.elapsed() / 10;
-            let mut pc = Vec::new();
-            let t = std::time::Instant::now();
-            for _ in 0..10 { reg.point_cloud_into(&depth, &mut pc).unwrap(); }
-            println!("{dm:?}/{cr:?}: table {build:?}, register {reg_t:?}, cloud {:?}", t.elapsed() / 10);
-        }
     }
 }

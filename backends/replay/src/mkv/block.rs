@@ -36,7 +36,9 @@ pub fn read_cluster(buf: &[u8], cluster: &Element) -> Result<Vec<RawBlock>, Ebml
                         block = Some(read_block(buf, &g)?);
                     }
                 }
-                blocks.push(block.ok_or_else(|| EbmlError::new(child.offset, "BlockGroup without a Block (A1)"))?);
+                blocks.push(block.ok_or_else(|| {
+                    EbmlError::new(child.offset, "BlockGroup without a Block (A1)")
+                })?);
             }
             _ => {}
         }
@@ -44,14 +46,23 @@ pub fn read_cluster(buf: &[u8], cluster: &Element) -> Result<Vec<RawBlock>, Ebml
     if blocks.is_empty() {
         return Ok(Vec::new());
     }
-    let timecode = timecode.ok_or_else(|| EbmlError::new(cluster.offset, "Cluster with blocks but no Timecode (E7)"))?;
-    let timecode = i64::try_from(timecode)
-        .map_err(|_| EbmlError::new(cluster.offset, format!("Cluster Timecode {timecode} is larger than 2^63 ticks")))?;
+    let timecode = timecode.ok_or_else(|| {
+        EbmlError::new(cluster.offset, "Cluster with blocks but no Timecode (E7)")
+    })?;
+    let timecode = i64::try_from(timecode).map_err(|_| {
+        EbmlError::new(
+            cluster.offset,
+            format!("Cluster Timecode {timecode} is larger than 2^63 ticks"),
+        )
+    })?;
     blocks
         .into_iter()
         .map(|(mut block, relative)| {
             block.time_ticks = timecode.checked_add(i64::from(relative)).ok_or_else(|| {
-                EbmlError::new(block.offset, format!("block time {timecode} + {relative} ticks overflows"))
+                EbmlError::new(
+                    block.offset,
+                    format!("block time {timecode} + {relative} ticks overflows"),
+                )
             })?;
             Ok(block)
         })
@@ -62,23 +73,46 @@ pub fn read_cluster(buf: &[u8], cluster: &Element) -> Result<Vec<RawBlock>, Ebml
 fn read_block(buf: &[u8], el: &Element) -> Result<(RawBlock, i16), EbmlError> {
     let end = el.body_end;
     let (track, track_len) = ebml::read_vint(buf, el.body_start, "the block's track number")?;
-    let track = track.ok_or_else(|| EbmlError::new(el.body_start, "block track number is the reserved all-ones value"))?;
+    let track = track.ok_or_else(|| {
+        EbmlError::new(
+            el.body_start,
+            "block track number is the reserved all-ones value",
+        )
+    })?;
     let pos = el.body_start + track_len;
     let header = buf
         .get(pos..pos + 3)
         .filter(|_| pos + 3 <= end)
-        .ok_or_else(|| EbmlError::new(pos, "expected the block's 2-byte relative timecode and flags byte"))?;
+        .ok_or_else(|| {
+            EbmlError::new(
+                pos,
+                "expected the block's 2-byte relative timecode and flags byte",
+            )
+        })?;
     let relative = i16::from_be_bytes([header[0], header[1]]);
     let flags = header[2];
     let data_start = pos + 3;
     let frames = match (flags >> 1) & 0b11 {
-        0 => vec![data_start..end],
+        0 => std::iter::once(data_start..end).collect(),
         lacing => read_laces(buf, data_start, end, lacing)?,
     };
-    Ok((RawBlock { offset: el.offset, track, time_ticks: 0, frames }, relative))
+    Ok((
+        RawBlock {
+            offset: el.offset,
+            track,
+            time_ticks: 0,
+            frames,
+        },
+        relative,
+    ))
 }
 
-fn read_laces(buf: &[u8], lace_start: usize, end: usize, lacing: u8) -> Result<Vec<Range<usize>>, EbmlError> {
+fn read_laces(
+    buf: &[u8],
+    lace_start: usize,
+    end: usize,
+    lacing: u8,
+) -> Result<Vec<Range<usize>>, EbmlError> {
     let count_byte = *buf
         .get(lace_start)
         .filter(|_| lace_start < end)
@@ -109,17 +143,29 @@ fn read_laces(buf: &[u8], lace_start: usize, end: usize, lacing: u8) -> Result<V
         0b11 => {
             if count > 1 {
                 let (first, len) = ebml::read_vint(buf, pos, "the first EBML lace size")?;
-                let first = first.ok_or_else(|| EbmlError::new(pos, "EBML lace size is the reserved all-ones value"))?;
+                let first = first.ok_or_else(|| {
+                    EbmlError::new(pos, "EBML lace size is the reserved all-ones value")
+                })?;
                 pos += len;
-                let mut previous = i64::try_from(first).map_err(|_| EbmlError::new(pos, "EBML lace size too large"))?;
+                let mut previous = i64::try_from(first)
+                    .map_err(|_| EbmlError::new(pos, "EBML lace size too large"))?;
                 sizes.push(lace_size(previous, pos)?);
                 for _ in 2..count {
                     let at = pos;
                     let (delta, len) = ebml::read_svint(buf, pos, "an EBML lace size difference")?;
                     pos += len;
-                    previous = previous.checked_add(delta).filter(|s| *s >= 0).ok_or_else(|| {
-                        EbmlError::new(at, format!("EBML lace size difference {delta} gives a negative frame size"))
-                    })?;
+                    previous =
+                        previous
+                            .checked_add(delta)
+                            .filter(|s| *s >= 0)
+                            .ok_or_else(|| {
+                                EbmlError::new(
+                                    at,
+                                    format!(
+                                    "EBML lace size difference {delta} gives a negative frame size"
+                                ),
+                                )
+                            })?;
                     sizes.push(lace_size(previous, at)?);
                 }
             }
@@ -137,7 +183,10 @@ fn read_laces(buf: &[u8], lace_start: usize, end: usize, lacing: u8) -> Result<V
         }
     }
     if pos > end {
-        return Err(EbmlError::new(lace_start, "lace sizes run past the end of the block"));
+        return Err(EbmlError::new(
+            lace_start,
+            "lace sizes run past the end of the block",
+        ));
     }
     let mut frames = Vec::with_capacity(count);
     for size in sizes {
@@ -152,15 +201,26 @@ fn read_laces(buf: &[u8], lace_start: usize, end: usize, lacing: u8) -> Result<V
 }
 
 fn lace_size(size: i64, at: usize) -> Result<usize, EbmlError> {
-    usize::try_from(size).map_err(|_| EbmlError::new(at, format!("lace size {size}, expected a non-negative size")))
+    usize::try_from(size).map_err(|_| {
+        EbmlError::new(
+            at,
+            format!("lace size {size}, expected a non-negative size"),
+        )
+    })
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)] // tests may abort
 mod tests {
     use super::*;
 
     fn block_el(buf: &[u8]) -> Element {
-        Element { id: id::SIMPLE_BLOCK, offset: 0, body_start: 0, body_end: buf.len() }
+        Element {
+            id: id::SIMPLE_BLOCK,
+            offset: 0,
+            body_start: 0,
+            body_end: buf.len(),
+        }
     }
 
     #[test]
@@ -180,7 +240,14 @@ mod tests {
         let data_start = buf.len();
         buf.extend(std::iter::repeat_n(7u8, 303));
         let (b, _) = read_block(&buf, &block_el(&buf)).unwrap();
-        assert_eq!(b.frames, vec![data_start..data_start + 300, data_start + 300..data_start + 302, data_start + 302..data_start + 303]);
+        assert_eq!(
+            b.frames,
+            vec![
+                data_start..data_start + 300,
+                data_start + 300..data_start + 302,
+                data_start + 302..data_start + 303
+            ]
+        );
     }
 
     #[test]
@@ -202,16 +269,26 @@ mod tests {
         assert_eq!(b.frames, vec![s..s + 40, s + 40..s + 80]);
         buf.push(0);
         let err = read_block(&buf, &block_el(&buf)).unwrap_err();
-        assert!(err.to_string().contains("at byte 4: fixed lacing of 2 frames over 81 bytes"), "{err}");
+        assert!(
+            err.to_string()
+                .contains("at byte 4: fixed lacing of 2 frames over 81 bytes"),
+            "{err}"
+        );
     }
 
     #[test]
     fn lace_sizes_past_the_block_are_errors() {
         let buf = [0x84, 0, 0, 0x02, 1, 200, 1, 2];
         let err = read_block(&buf, &block_el(&buf)).unwrap_err();
-        assert!(err.to_string().contains("runs past the end of the block"), "{err}");
+        assert!(
+            err.to_string().contains("runs past the end of the block"),
+            "{err}"
+        );
         let short = [0x84, 0];
-        assert!(read_block(&short, &block_el(&short)).unwrap_err().to_string().contains("at byte 1"));
+        assert!(read_block(&short, &block_el(&short))
+            .unwrap_err()
+            .to_string()
+            .contains("at byte 1"));
     }
 
     #[test]
@@ -222,7 +299,12 @@ mod tests {
         body.extend([0xA0, 0x87, 0xA1, 0x85, 0x84, 0xFF, 0xFF, 0x00, 0xBB]);
         let mut buf = vec![0x1F, 0x43, 0xB6, 0x75, 0x80 | body.len() as u8];
         buf.extend(&body);
-        let cluster = Element { id: id::CLUSTER, offset: 0, body_start: 5, body_end: buf.len() };
+        let cluster = Element {
+            id: id::CLUSTER,
+            offset: 0,
+            body_start: 5,
+            body_end: buf.len(),
+        };
         let blocks = read_cluster(&buf, &cluster).unwrap();
         assert_eq!(blocks.len(), 2);
         assert_eq!((blocks[0].track, blocks[0].time_ticks), (2, 1005));

@@ -41,7 +41,10 @@ pub struct TimedBlock {
 pub enum Pulled {
     Video(TimedBlock),
     /// The samples of one IMU block and the block's own time.
-    Imu { device_ns: u64, samples: Vec<ImuSample> },
+    Imu {
+        device_ns: u64,
+        samples: Vec<ImuSample>,
+    },
 }
 
 /// The blocks of one capture, not yet decoded.
@@ -83,10 +86,16 @@ impl Grouper {
     pub fn new(present: [bool; 3], frame_period_ns: Option<u64>, depth_delay_ns: i64) -> Grouper {
         let delay = depth_delay_ns.unsigned_abs();
         // Depth after colour (delay > 0): colour times move forward to meet depth, and vice versa.
-        let shift_ns = if depth_delay_ns > 0 { [delay, 0, 0] } else { [0, delay, delay] };
+        let shift_ns = if depth_delay_ns > 0 {
+            [delay, 0, 0]
+        } else {
+            [0, delay, delay]
+        };
         Grouper {
             present,
-            frame_period_ns: frame_period_ns.filter(|p| *p > 0).unwrap_or(FALLBACK_FRAME_PERIOD_NS),
+            frame_period_ns: frame_period_ns
+                .filter(|p| *p > 0)
+                .unwrap_or(FALLBACK_FRAME_PERIOD_NS),
             shift_ns,
             queues: Default::default(),
             imu: Vec::new(),
@@ -108,11 +117,16 @@ impl Grouper {
     }
 
     fn earliest_head(&self) -> Option<u128> {
-        (0..3).filter_map(|i| self.queues[i].front().map(|b| self.shifted(i, b))).min()
+        (0..3)
+            .filter_map(|i| self.queues[i].front().map(|b| self.shifted(i, b)))
+            .min()
     }
 
     /// Pulls one item; false once the source is exhausted.
-    fn pull_one(&mut self, pull: &mut dyn FnMut() -> Result<Option<Pulled>, BackendError>) -> Result<bool, BackendError> {
+    fn pull_one(
+        &mut self,
+        pull: &mut dyn FnMut() -> Result<Option<Pulled>, BackendError>,
+    ) -> Result<bool, BackendError> {
         if self.exhausted {
             return Ok(false);
         }
@@ -143,8 +157,10 @@ impl Grouper {
         pull: &mut dyn FnMut() -> Result<Option<Pulled>, BackendError>,
     ) -> Result<Option<Group>, BackendError> {
         let any_video = self.present.iter().any(|p| *p);
-        let horizon_ns = u128::from(self.frame_period_ns) + u128::from(self.shift_ns.iter().copied().max().unwrap_or(0));
-        while any_video {
+        let horizon_ns = u128::from(self.frame_period_ns)
+            + u128::from(self.shift_ns.iter().copied().max().unwrap_or(0));
+        loop {
+            // Vacuously true without video tracks: then there are no heads to wait for.
             let all_heads = (0..3).all(|i| !self.present[i] || !self.queues[i].is_empty());
             if all_heads {
                 break;
@@ -164,35 +180,58 @@ impl Grouper {
             if self.imu.is_empty() {
                 return Ok(None);
             }
-            return Ok(Some(Group { imu: std::mem::take(&mut self.imu), ..Group::default() }));
+            return Ok(Some(Group {
+                imu: std::mem::take(&mut self.imu),
+                ..Group::default()
+            }));
         };
         let window_ns = u128::from(self.frame_period_ns / 2);
         let mut taken: [Option<TimedBlock>; 3] = [None, None, None];
         for (i, taken) in taken.iter_mut().enumerate() {
-            let in_window = self.queues[i].front().is_some_and(|b| self.shifted(i, b) < earliest + window_ns.max(1));
+            let in_window = self.queues[i]
+                .front()
+                .is_some_and(|b| self.shifted(i, b) < earliest + window_ns.max(1));
             if in_window {
                 *taken = self.queues[i].pop_front();
             }
         }
-        let latest_image_ns = taken.iter().flatten().map(|b| b.device_ns).max().unwrap_or(0);
+        let latest_image_ns = taken
+            .iter()
+            .flatten()
+            .map(|b| b.device_ns)
+            .max()
+            .unwrap_or(0);
         // IMU samples up to the capture time may sit in blocks after the images: read until past it.
         while self.latest_read_ns.is_none_or(|l| l <= latest_image_ns) && self.pull_one(pull)? {}
-        let (imu, later): (Vec<ImuSample>, Vec<ImuSample>) =
-            self.imu.drain(..).partition(|s| s.accel_timestamp_ns <= latest_image_ns);
+        let (imu, later): (Vec<ImuSample>, Vec<ImuSample>) = self
+            .imu
+            .drain(..)
+            .partition(|s| s.accel_timestamp_ns <= latest_image_ns);
         self.imu = later;
         let [color, depth, ir] = taken;
-        Ok(Some(Group { color, depth, ir, imu }))
+        Ok(Some(Group {
+            color,
+            depth,
+            ir,
+            imu,
+        }))
     }
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)] // tests may abort
 mod tests {
     use super::*;
 
     const MS: u64 = 1_000_000;
 
     fn video(role: Role, ms: u64) -> Pulled {
-        Pulled::Video(TimedBlock { role, device_ns: ms * MS, offset: 0, frames: vec![] })
+        Pulled::Video(TimedBlock {
+            role,
+            device_ns: ms * MS,
+            offset: 0,
+            frames: vec![],
+        })
     }
 
     fn imu(ms: u64) -> Pulled {
@@ -203,7 +242,10 @@ mod tests {
             gyro_rad_per_s: [0.0; 3],
             gyro_timestamp_ns: ms * MS,
         };
-        Pulled::Imu { device_ns: ms * MS, samples: vec![sample] }
+        Pulled::Imu {
+            device_ns: ms * MS,
+            samples: vec![sample],
+        }
     }
 
     /// Runs the grouper over `items`; returns per capture (colour ms, depth ms, ir ms, imu ms list).
@@ -217,7 +259,12 @@ mod tests {
         let mut out = Vec::new();
         while let Some(g) = grouper.next_group(&mut pull).unwrap() {
             let ms = |b: &Option<TimedBlock>| b.as_ref().map(|b| b.device_ns / MS);
-            out.push((ms(&g.color), ms(&g.depth), ms(&g.ir), g.imu.iter().map(|s| s.accel_timestamp_ns / MS).collect()));
+            out.push((
+                ms(&g.color),
+                ms(&g.depth),
+                ms(&g.ir),
+                g.imu.iter().map(|s| s.accel_timestamp_ns / MS).collect(),
+            ));
         }
         out
     }
@@ -262,7 +309,11 @@ mod tests {
         let caps = run(&mut g, items);
         assert_eq!(
             caps,
-            vec![(Some(0), Some(0), None, vec![]), (Some(200), None, None, vec![]), (Some(400), Some(401), None, vec![])]
+            vec![
+                (Some(0), Some(0), None, vec![]),
+                (Some(200), None, None, vec![]),
+                (Some(400), Some(401), None, vec![])
+            ]
         );
     }
 
@@ -279,23 +330,46 @@ mod tests {
             ]
         };
         let mut g = Grouper::new([true, true, false], Some(200 * MS), 150 * MS as i64);
-        assert_eq!(run(&mut g, items()), vec![(Some(0), Some(150), None, vec![]), (Some(200), Some(350), None, vec![])]);
+        assert_eq!(
+            run(&mut g, items()),
+            vec![
+                (Some(0), Some(150), None, vec![]),
+                (Some(200), Some(350), None, vec![])
+            ]
+        );
         let mut undelayed = Grouper::new([true, true, false], Some(200 * MS), 0);
         assert_eq!(
             run(&mut undelayed, items()),
-            vec![(Some(0), None, None, vec![]), (Some(200), Some(150), None, vec![]), (None, Some(350), None, vec![])]
+            vec![
+                (Some(0), None, None, vec![]),
+                (Some(200), Some(150), None, vec![]),
+                (None, Some(350), None, vec![])
+            ]
         );
         // A negative delay (depth first) shifts depth instead.
         let mut g = Grouper::new([true, true, false], Some(200 * MS), -150 * MS as i64);
-        let items = vec![video(Role::Depth, 0), video(Role::Color, 150), video(Role::Depth, 200), video(Role::Color, 350)];
-        assert_eq!(run(&mut g, items), vec![(Some(150), Some(0), None, vec![]), (Some(350), Some(200), None, vec![])]);
+        let items = vec![
+            video(Role::Depth, 0),
+            video(Role::Color, 150),
+            video(Role::Depth, 200),
+            video(Role::Color, 350),
+        ];
+        assert_eq!(
+            run(&mut g, items),
+            vec![
+                (Some(150), Some(0), None, vec![]),
+                (Some(350), Some(200), None, vec![])
+            ]
+        );
     }
 
     #[test]
     fn read_ahead_stops_one_period_past_the_earliest_head() {
         // IR is declared but never written: the grouper must not read the whole file to look for it.
         let mut g = Grouper::new([true, true, true], Some(200 * MS), 0);
-        let mut items: VecDeque<Pulled> = (0..100).flat_map(|k| [video(Role::Color, k * 200), video(Role::Depth, k * 200)]).collect();
+        let mut items: VecDeque<Pulled> = (0..100)
+            .flat_map(|k| [video(Role::Color, k * 200), video(Role::Depth, k * 200)])
+            .collect();
         let mut pulls = 0;
         let mut pull = || {
             pulls += 1;
@@ -312,13 +386,20 @@ mod tests {
     #[test]
     fn imu_only_recordings_give_one_capture_per_block() {
         let mut g = Grouper::new([false, false, false], None, 0);
-        assert_eq!(run(&mut g, vec![imu(1), imu(2)]), vec![(None, None, None, vec![1]), (None, None, None, vec![2])]);
+        assert_eq!(
+            run(&mut g, vec![imu(1), imu(2)]),
+            vec![(None, None, None, vec![1]), (None, None, None, vec![2])]
+        );
     }
 
     #[test]
     fn errors_from_the_source_pass_through() {
         let mut g = Grouper::new([true, false, false], None, 0);
         let mut pull = || Err(BackendError::bad_data("at byte 7: broken"));
-        assert!(g.next_group(&mut pull).unwrap_err().to_string().contains("at byte 7"));
+        assert!(g
+            .next_group(&mut pull)
+            .unwrap_err()
+            .to_string()
+            .contains("at byte 7"));
     }
 }

@@ -89,7 +89,12 @@ impl K4aLayout {
 
     /// The nominal frame period shared by the video tracks (the shortest, should they disagree).
     pub fn frame_period_ns(&self) -> Option<u64> {
-        [&self.color, &self.depth, &self.ir].into_iter().flatten().filter_map(|t| t.frame_period_ns).filter(|p| *p > 0).min()
+        [&self.color, &self.depth, &self.ir]
+            .into_iter()
+            .flatten()
+            .filter_map(|t| t.frame_period_ns)
+            .filter(|p| *p > 0)
+            .min()
     }
 }
 
@@ -102,7 +107,9 @@ pub fn interpret(buf: &[u8], layout: &SegmentLayout) -> Result<K4aLayout, Backen
     let mut k4a_tags: BTreeMap<String, String> = BTreeMap::new();
     let mut tag_offsets: BTreeMap<String, usize> = BTreeMap::new();
     for tag in layout.tags.iter().filter(|t| t.name.starts_with("K4A_")) {
-        k4a_tags.entry(tag.name.clone()).or_insert_with(|| tag.value.clone());
+        k4a_tags
+            .entry(tag.name.clone())
+            .or_insert_with(|| tag.value.clone());
         tag_offsets.entry(tag.name.clone()).or_insert(tag.offset);
     }
     let find = |tag: &str, names: &[&str]| find_track(layout, tag, names);
@@ -110,15 +117,26 @@ pub fn interpret(buf: &[u8], layout: &SegmentLayout) -> Result<K4aLayout, Backen
     let depth_entry = find("K4A_DEPTH_TRACK", &["DEPTH"])?;
     let ir_entry = find("K4A_IR_TRACK", &["IR", "DEPTH_IR"])?;
     let imu_entry = find("K4A_IMU_TRACK", &["IMU"])?;
-    if k4a_tags.is_empty() && color_entry.is_none() && depth_entry.is_none() && ir_entry.is_none() && imu_entry.is_none() {
+    if k4a_tags.is_empty()
+        && color_entry.is_none()
+        && depth_entry.is_none()
+        && ir_entry.is_none()
+        && imu_entry.is_none()
+    {
         return Err(BackendError::new(
             ErrorKind::NotMine,
             "a Matroska file without K4A_* tags or COLOR/DEPTH/IR/IMU tracks: not an Azure Kinect recording",
         ));
     }
-    let color = color_entry.map(|t| video_track(buf, t, Role::Color)).transpose()?;
-    let depth = depth_entry.map(|t| video_track(buf, t, Role::Depth)).transpose()?;
-    let ir = ir_entry.map(|t| video_track(buf, t, Role::Ir)).transpose()?;
+    let color = color_entry
+        .map(|t| video_track(buf, t, Role::Color))
+        .transpose()?;
+    let depth = depth_entry
+        .map(|t| video_track(buf, t, Role::Depth))
+        .transpose()?;
+    let ir = ir_entry
+        .map(|t| video_track(buf, t, Role::Ir))
+        .transpose()?;
     if let Some(imu) = imu_entry {
         if imu.codec_id != IMU_CODEC_ID {
             return Err(BackendError::unsupported(format!(
@@ -131,13 +149,19 @@ pub fn interpret(buf: &[u8], layout: &SegmentLayout) -> Result<K4aLayout, Backen
     let tag_offset = |name: &str| tag_offsets.get(name).copied().unwrap_or(0);
     let start_offset_ns = match k4a_tags.get("K4A_START_OFFSET_NS") {
         Some(v) => v.trim().parse::<u64>().map_err(|_| {
-            bad_at(tag_offset("K4A_START_OFFSET_NS"), format!("K4A_START_OFFSET_NS {v:?}, expected a non-negative integer of ns"))
+            bad_at(
+                tag_offset("K4A_START_OFFSET_NS"),
+                format!("K4A_START_OFFSET_NS {v:?}, expected a non-negative integer of ns"),
+            )
         })?,
         None => 0,
     };
     let depth_delay_ns = match k4a_tags.get("K4A_DEPTH_DELAY_NS") {
         Some(v) => v.trim().parse::<i64>().map_err(|_| {
-            bad_at(tag_offset("K4A_DEPTH_DELAY_NS"), format!("K4A_DEPTH_DELAY_NS {v:?}, expected an integer of ns"))
+            bad_at(
+                tag_offset("K4A_DEPTH_DELAY_NS"),
+                format!("K4A_DEPTH_DELAY_NS {v:?}, expected an integer of ns"),
+            )
         })?,
         None => 0,
     };
@@ -188,42 +212,71 @@ fn check_mode_sizes(
     depth_mode: DepthMode,
     color_resolution: ColorResolution,
 ) -> Result<(), BackendError> {
-    let expect = |track: &Option<VideoTrack>, size: Option<(u32, u32)>, mode: &str| match (track, size) {
-        (Some(t), Some((w, h))) if (t.width, t.height) != (w, h) => Err(bad_at(
-            t.offset,
-            format!("{} track is {}x{}, but {mode} images are {w}x{h}", t.name, t.width, t.height),
-        )),
-        _ => Ok(()),
-    };
+    let expect =
+        |track: &Option<VideoTrack>, size: Option<(u32, u32)>, mode: &str| match (track, size) {
+            (Some(t), Some((w, h))) if (t.width, t.height) != (w, h) => Err(bad_at(
+                t.offset,
+                format!(
+                    "{} track is {}x{}, but {mode} images are {w}x{h}",
+                    t.name, t.width, t.height
+                ),
+            )),
+            _ => Ok(()),
+        };
     let depth_size = depth_mode.width().zip(depth_mode.height());
     let depth_label = format!("K4A_DEPTH_MODE {}", depth_mode.name());
     expect(depth, depth_size, &depth_label)?;
     expect(ir, depth_size, &depth_label)?;
     let color_size = color_resolution.width().zip(color_resolution.height());
-    expect(color, color_size, &format!("K4A_COLOR_MODE {}", color_resolution.name()))
+    expect(
+        color,
+        color_size,
+        &format!("K4A_COLOR_MODE {}", color_resolution.name()),
+    )
 }
 
 /// The track a K4A_*_TRACK tag names by TrackUID, else (older recordings) the track with one of `names`.
-fn find_track<'a>(layout: &'a SegmentLayout, tag: &str, names: &[&str]) -> Result<Option<&'a TrackEntry>, BackendError> {
+fn find_track<'a>(
+    layout: &'a SegmentLayout,
+    tag: &str,
+    names: &[&str],
+) -> Result<Option<&'a TrackEntry>, BackendError> {
     if let Some(t) = layout.tags.iter().find(|t| t.name == tag) {
-        let uid: u64 = t
-            .value
-            .trim()
-            .parse()
-            .map_err(|_| bad_at(t.offset, format!("tag {tag} value {:?}, expected a decimal TrackUID", t.value)))?;
+        let uid: u64 = t.value.trim().parse().map_err(|_| {
+            bad_at(
+                t.offset,
+                format!("tag {tag} value {:?}, expected a decimal TrackUID", t.value),
+            )
+        })?;
         return layout
             .tracks
             .iter()
             .find(|tr| tr.uid == uid)
             .map(Some)
-            .ok_or_else(|| bad_at(t.offset, format!("tag {tag} names TrackUID {uid}, but no track has that UID")));
+            .ok_or_else(|| {
+                bad_at(
+                    t.offset,
+                    format!("tag {tag} names TrackUID {uid}, but no track has that UID"),
+                )
+            });
     }
-    Ok(layout.tracks.iter().find(|tr| names.contains(&tr.name.as_str())))
+    Ok(layout
+        .tracks
+        .iter()
+        .find(|tr| names.contains(&tr.name.as_str())))
 }
 
 fn video_track(buf: &[u8], t: &TrackEntry, role: Role) -> Result<VideoTrack, BackendError> {
     let is_color = role == Role::Color;
-    let label = format!("track {} ({})", t.number, if t.name.is_empty() { "unnamed" } else { t.name.as_str() });
+    let label = format!(
+        "track {} ({})",
+        t.number,
+        if t.name.is_empty() {
+            "unnamed"
+        } else {
+            t.name.as_str()
+        }
+    );
     if t.codec_id != VFW_CODEC_ID {
         return Err(BackendError::unsupported(format!(
             "at byte {}: {label} has codec id {:?}, expected {VFW_CODEC_ID}",
@@ -279,7 +332,12 @@ fn video_track(buf: &[u8], t: &TrackEntry, role: Role) -> Result<VideoTrack, Bac
     let height = t.pixel_height.unwrap_or(bih_height);
     let side_ok = |s: u64| (1..=MAX_IMAGE_SIDE).contains(&s);
     if !side_ok(width) || !side_ok(height) {
-        return Err(bad_at(t.offset, format!("{label} is {width}x{height} pixels, expected 1..={MAX_IMAGE_SIDE} on each side")));
+        return Err(bad_at(
+            t.offset,
+            format!(
+                "{label} is {width}x{height} pixels, expected 1..={MAX_IMAGE_SIDE} on each side"
+            ),
+        ));
     }
     if !is_color {
         let size_image = u64::from(le_u32(20));
@@ -305,17 +363,26 @@ fn video_track(buf: &[u8], t: &TrackEntry, role: Role) -> Result<VideoTrack, Bac
 /// The calibration attachment: the one K4A_CALIBRATION_FILE targets by AttachmentUID, else the one whose
 /// FileName is the tag's value, else (as libk4a does) the one named `calibration.json`.
 fn find_calibration(layout: &SegmentLayout) -> Result<&AttachedFile, BackendError> {
-    let tag: Option<&SimpleTag> = layout.tags.iter().find(|t| t.name == "K4A_CALIBRATION_FILE");
+    let tag: Option<&SimpleTag> = layout
+        .tags
+        .iter()
+        .find(|t| t.name == "K4A_CALIBRATION_FILE");
     let by_uid = tag.and_then(|t| match t.target {
         TagTarget::Attachment(uid) => layout.attachments.iter().find(|a| a.uid == uid),
         _ => None,
     });
     let by_name = || tag.and_then(|t| layout.attachments.iter().find(|a| a.name == t.value));
-    let by_default = || layout.attachments.iter().find(|a| a.name == "calibration.json");
-    by_uid
-        .or_else(by_name)
-        .or_else(by_default)
-        .ok_or_else(|| BackendError::bad_data("at byte 0: no calibration.json attachment (K4A_CALIBRATION_FILE) in the recording"))
+    let by_default = || {
+        layout
+            .attachments
+            .iter()
+            .find(|a| a.name == "calibration.json")
+    };
+    by_uid.or_else(by_name).or_else(by_default).ok_or_else(|| {
+        BackendError::bad_data(
+            "at byte 0: no calibration.json attachment (K4A_CALIBRATION_FILE) in the recording",
+        )
+    })
 }
 
 /// `MJPG_720P` → 720P, `OFF` → Off (the format part is checked against the track's FOURCC instead).
@@ -337,15 +404,31 @@ pub fn device_info(file_name: &str, k4a: &K4aLayout, layout: &SegmentLayout) -> 
         firmware.insert("depth".to_string(), v);
     }
     let mut streams = Vec::new();
-    for (kind, track) in [(StreamKind::Color, &k4a.color), (StreamKind::Depth, &k4a.depth), (StreamKind::Ir, &k4a.ir)] {
+    for (kind, track) in [
+        (StreamKind::Color, &k4a.color),
+        (StreamKind::Depth, &k4a.depth),
+        (StreamKind::Ir, &k4a.ir),
+    ] {
         if let Some(t) = track {
             let fps = t.frame_period_ns.map_or(0.0, |p| 1e9 / p as f64);
-            streams.push(StreamInfo { kind, format: Some(t.format), width: t.width, height: t.height, fps });
+            streams.push(StreamInfo {
+                kind,
+                format: Some(t.format),
+                width: t.width,
+                height: t.height,
+                fps,
+            });
         }
     }
     if k4a.imu_track.is_some() {
         // The recording does not state the IMU rate (the sensor runs at about 1.6 kHz).
-        streams.push(StreamInfo { kind: StreamKind::Imu, format: None, width: 0, height: 0, fps: 0.0 });
+        streams.push(StreamInfo {
+            kind: StreamKind::Imu,
+            format: None,
+            width: 0,
+            height: 0,
+            fps: 0.0,
+        });
     }
     let mut properties: BTreeMap<String, String> = k4a
         .k4a_tags
@@ -356,7 +439,10 @@ pub fn device_info(file_name: &str, k4a: &K4aLayout, layout: &SegmentLayout) -> 
     if let Some(ticks) = layout.info.duration_ticks {
         let duration_ns = ticks * layout.info.timecode_scale_ns as f64;
         if duration_ns.is_finite() && duration_ns >= 0.0 {
-            properties.insert("duration_ns".to_string(), format!("{}", duration_ns.round() as u64));
+            properties.insert(
+                "duration_ns".to_string(),
+                format!("{}", duration_ns.round() as u64),
+            );
         }
     }
     if let Some(app) = &layout.info.writing_app {
@@ -389,12 +475,16 @@ fn format_fps(fps: f64) -> String {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)] // tests may abort
 mod tests {
     use super::*;
 
     #[test]
     fn colour_mode_tags_parse() {
-        assert_eq!(color_resolution_from_tag("MJPG_720P"), Some(ColorResolution::R720p));
+        assert_eq!(
+            color_resolution_from_tag("MJPG_720P"),
+            Some(ColorResolution::R720p)
+        );
         assert_eq!(color_resolution_from_tag("OFF"), Some(ColorResolution::Off));
         assert_eq!(color_resolution_from_tag("MJPG_999P"), None);
         assert_eq!(format_fps(1e9 / 200_000_000.0), "5");

@@ -16,8 +16,8 @@
 //! of one Cluster, `k4a` what the tracks and tags mean, `group` rebuilds captures, `reader` ties them
 //! together. Every error names the byte offset and what was expected there.
 
-pub mod ebml;
 mod block;
+pub mod ebml;
 mod group;
 mod k4a;
 mod reader;

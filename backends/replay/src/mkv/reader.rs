@@ -7,7 +7,9 @@
 use std::collections::VecDeque;
 use std::path::Path;
 
-use vfa_backend::{BackendError, Calibration, Capture, DeviceInfo, Image, ImuSample, PixelFormat, Timestamp};
+use vfa_backend::{
+    BackendError, Calibration, Capture, DeviceInfo, Image, ImuSample, PixelFormat, Timestamp,
+};
 
 use super::block::{read_cluster, RawBlock};
 use super::ebml::Element;
@@ -30,34 +32,55 @@ pub struct MkvReader {
 
 impl std::fmt::Debug for MkvReader {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("MkvReader").field("name", &self.name).field("bytes", &self.bytes.len()).finish_non_exhaustive()
+        f.debug_struct("MkvReader")
+            .field("name", &self.name)
+            .field("bytes", &self.bytes.len())
+            .finish_non_exhaustive()
     }
 }
 
 impl MkvReader {
     /// Opens a recording file. Errors name the file; a file that is not Matroska at all has kind `NotMine`.
     pub fn open(path: &Path) -> Result<MkvReader, BackendError> {
-        let bytes = std::fs::read(path).map_err(|e| BackendError::io(format!("cannot read {}", path.display()), e))?;
-        let name = path.file_name().map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned());
-        MkvReader::from_bytes(&name, bytes).map_err(|e| e.context(path.display()))
+        let bytes = std::fs::read(path)
+            .map_err(|e| BackendError::io(format!("cannot read {}", path.display()), e))?;
+        let name = path.file_name().map_or_else(
+            || path.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        );
+        MkvReader::parse(&name, bytes).map_err(|e| e.context(path.display()))
     }
 
-    /// Reads a recording from memory; `name` is what [`DeviceInfo::name`] reports.
+    /// Reads a recording from memory; `name` is what [`DeviceInfo::name`] reports and errors start with.
     pub fn from_bytes(name: &str, bytes: Vec<u8>) -> Result<MkvReader, BackendError> {
+        MkvReader::parse(name, bytes).map_err(|e| e.context(name))
+    }
+
+    fn parse(name: &str, bytes: Vec<u8>) -> Result<MkvReader, BackendError> {
         let layout = read_layout(&bytes)?;
         let k4a = k4a::interpret(&bytes, &layout)?;
         let info = k4a::device_info(name, &k4a, &layout);
         let json = bytes.get(k4a.calibration_json.clone()).unwrap_or_default();
-        let calibration = Calibration::from_factory_json(json, k4a.depth_mode, k4a.color_resolution).map_err(|e| {
-            BackendError::bad_data(format!(
-                "at byte {}: calibration attachment ({} bytes): {e}",
-                k4a.calibration_offset,
-                json.len()
-            ))
-        })?;
-        let grouper =
-            Grouper::new([k4a.color.is_some(), k4a.depth.is_some(), k4a.ir.is_some()], k4a.frame_period_ns(), k4a.depth_delay_ns);
-        log::debug!("{name}: {} clusters, {} tracks", layout.clusters.len(), layout.tracks.len());
+        let calibration =
+            Calibration::from_factory_json(json, k4a.depth_mode, k4a.color_resolution).map_err(
+                |e| {
+                    BackendError::bad_data(format!(
+                        "at byte {}: calibration attachment ({} bytes): {e}",
+                        k4a.calibration_offset,
+                        json.len()
+                    ))
+                },
+            )?;
+        let grouper = Grouper::new(
+            [k4a.color.is_some(), k4a.depth.is_some(), k4a.ir.is_some()],
+            k4a.frame_period_ns(),
+            k4a.depth_delay_ns,
+        );
+        log::debug!(
+            "{name}: {} clusters, {} tracks",
+            layout.clusters.len(),
+            layout.tracks.len()
+        );
         Ok(MkvReader {
             name: name.to_string(),
             bytes,
@@ -71,8 +94,17 @@ impl MkvReader {
     }
 
     fn assemble(&self, group: Group) -> Result<Capture, BackendError> {
-        let image = |block: Option<TimedBlock>| block.map(|b| decode_image(&self.bytes, &self.k4a, &b)).transpose();
-        Ok(Capture { color: image(group.color)?, depth: image(group.depth)?, ir: image(group.ir)?, imu: group.imu })
+        let image = |block: Option<TimedBlock>| {
+            block
+                .map(|b| decode_image(&self.bytes, &self.k4a, &b))
+                .transpose()
+        };
+        Ok(Capture {
+            color: image(group.color)?,
+            depth: image(group.depth)?,
+            ir: image(group.ir)?,
+            imu: group.imu,
+        })
     }
 }
 
@@ -91,12 +123,19 @@ impl RecordingReader for MkvReader {
     }
 
     fn next_capture(&mut self) -> Result<Option<Capture>, BackendError> {
-        let (bytes, clusters, k4a, source) = (&self.bytes, &self.clusters, &self.k4a, &mut self.source);
+        let (bytes, clusters, k4a, source) =
+            (&self.bytes, &self.clusters, &self.k4a, &mut self.source);
         let mut pull = || source.next(bytes, clusters, k4a);
-        let group = self.grouper.next_group(&mut pull).map_err(|e| e.context(&self.name))?;
+        let group = self
+            .grouper
+            .next_group(&mut pull)
+            .map_err(|e| e.context(&self.name))?;
         match group {
             None => Ok(None),
-            Some(group) => self.assemble(group).map(Some).map_err(|e| e.context(&self.name)),
+            Some(group) => self
+                .assemble(group)
+                .map(Some)
+                .map_err(|e| e.context(&self.name)),
         }
     }
 
@@ -115,19 +154,43 @@ struct BlockSource {
 }
 
 impl BlockSource {
-    fn next(&mut self, buf: &[u8], clusters: &[Element], k4a: &K4aLayout) -> Result<Option<Pulled>, BackendError> {
+    fn next(
+        &mut self,
+        buf: &[u8],
+        clusters: &[Element],
+        k4a: &K4aLayout,
+    ) -> Result<Option<Pulled>, BackendError> {
         loop {
             if let Some(raw) = self.pending.pop_front() {
                 // Custom tracks (K4A_CUSTOM_TRACK_*) and unknown tracks are not part of a capture.
-                let Some(role) = k4a.role_of(raw.track) else { continue };
-                let device_ns = device_time_ns(raw.time_ticks, k4a)
-                    .ok_or_else(|| bad_at(raw.offset, format!("block time {} ticks maps outside the device clock (0..2^64 ns)", raw.time_ticks)))?;
+                let Some(role) = k4a.role_of(raw.track) else {
+                    continue;
+                };
+                let device_ns = device_time_ns(raw.time_ticks, k4a).ok_or_else(|| {
+                    bad_at(
+                        raw.offset,
+                        format!(
+                            "block time {} ticks maps outside the device clock (0..2^64 ns)",
+                            raw.time_ticks
+                        ),
+                    )
+                })?;
                 return Ok(Some(match role {
-                    Role::Imu => Pulled::Imu { device_ns, samples: imu_samples(buf, &raw)? },
-                    video => Pulled::Video(TimedBlock { role: video, device_ns, offset: raw.offset, frames: raw.frames }),
+                    Role::Imu => Pulled::Imu {
+                        device_ns,
+                        samples: imu_samples(buf, &raw)?,
+                    },
+                    video => Pulled::Video(TimedBlock {
+                        role: video,
+                        device_ns,
+                        offset: raw.offset,
+                        frames: raw.frames,
+                    }),
                 }));
             }
-            let Some(cluster) = clusters.get(self.next_cluster) else { return Ok(None) };
+            let Some(cluster) = clusters.get(self.next_cluster) else {
+                return Ok(None);
+            };
             // Advance first, so a caller that goes on after an error continues with the next cluster.
             self.next_cluster += 1;
             self.pending = read_cluster(buf, cluster)?.into();
@@ -141,7 +204,9 @@ fn bad_at(offset: usize, message: impl std::fmt::Display) -> BackendError {
 
 /// Device ns = block ticks · TimecodeScale + K4A_START_OFFSET_NS; `None` if that is outside u64.
 fn device_time_ns(ticks: i64, k4a: &K4aLayout) -> Option<u64> {
-    let ns = i128::from(ticks).checked_mul(i128::from(k4a.timecode_scale_ns))?.checked_add(i128::from(k4a.start_offset_ns))?;
+    let ns = i128::from(ticks)
+        .checked_mul(i128::from(k4a.timecode_scale_ns))?
+        .checked_add(i128::from(k4a.start_offset_ns))?;
     u64::try_from(ns).ok()
 }
 
@@ -152,22 +217,42 @@ fn imu_samples(buf: &[u8], raw: &RawBlock) -> Result<Vec<ImuSample>, BackendErro
         if bytes.is_empty() || bytes.len() % ImuSample::K4A_RECORD_BYTES != 0 {
             return Err(bad_at(
                 frame.start,
-                format!("IMU frame of {} bytes, expected a multiple of {} (packed k4a IMU samples)", bytes.len(), ImuSample::K4A_RECORD_BYTES),
+                format!(
+                    "IMU frame of {} bytes, expected a multiple of {} (packed k4a IMU samples)",
+                    bytes.len(),
+                    ImuSample::K4A_RECORD_BYTES
+                ),
             ));
         }
-        samples.extend(bytes.chunks_exact(ImuSample::K4A_RECORD_BYTES).filter_map(ImuSample::from_k4a_bytes));
+        samples.extend(
+            bytes
+                .chunks_exact(ImuSample::K4A_RECORD_BYTES)
+                .filter_map(ImuSample::from_k4a_bytes),
+        );
     }
     Ok(samples)
 }
 
 /// Turns a video block into an Image; 16-bit depth and IR go from the file's big-endian to little-endian.
 fn decode_image(buf: &[u8], k4a: &K4aLayout, block: &TimedBlock) -> Result<Image, BackendError> {
-    let track = k4a.video(block.role).ok_or_else(|| bad_at(block.offset, "block of a track that is not a video track"))?;
+    let track = k4a
+        .video(block.role)
+        .ok_or_else(|| bad_at(block.offset, "block of a track that is not a video track"))?;
     let [frame] = block.frames.as_slice() else {
-        return Err(bad_at(block.offset, format!("{} block with {} laced frames, expected one image per block", track.name, block.frames.len())));
+        return Err(bad_at(
+            block.offset,
+            format!(
+                "{} block with {} laced frames, expected one image per block",
+                track.name,
+                block.frames.len()
+            ),
+        ));
     };
     let data = buf.get(frame.clone()).unwrap_or_default();
-    let timestamp = Timestamp { device_ns: block.device_ns, host_ns: 0 };
+    let timestamp = Timestamp {
+        device_ns: block.device_ns,
+        host_ns: 0,
+    };
     let (width, height) = (track.width, track.height);
     match track.format {
         PixelFormat::Depth16 | PixelFormat::Ir16 => {
@@ -175,14 +260,23 @@ fn decode_image(buf: &[u8], k4a: &K4aLayout, block: &TimedBlock) -> Result<Image
             if data.len() != expected {
                 return Err(bad_at(
                     frame.start,
-                    format!("{} image of {} bytes, expected {width}·{height}·2 = {expected} (b16g)", track.name, data.len()),
+                    format!(
+                        "{} image of {} bytes, expected {width}·{height}·2 = {expected} (b16g)",
+                        track.name,
+                        data.len()
+                    ),
                 ));
             }
             Image::new(track.format, width, height, swap_u16_bytes(data), timestamp)
         }
         format => Image::new(format, width, height, data.to_vec(), timestamp),
     }
-    .map_err(|e| bad_at(frame.start, format!("{} image: {}", track.name, e.message())))
+    .map_err(|e| {
+        bad_at(
+            frame.start,
+            format!("{} image: {}", track.name, e.message()),
+        )
+    })
 }
 
 /// Big-endian u16 pixels → little-endian. Works on 8-byte words (four pixels at a time) so that even an
@@ -204,6 +298,7 @@ fn swap_u16_bytes(big_endian: &[u8]) -> Vec<u8> {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)] // tests may abort
 mod tests {
     use super::swap_u16_bytes;
 

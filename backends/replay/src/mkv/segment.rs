@@ -86,7 +86,13 @@ pub struct SegmentInfo {
 
 impl Default for SegmentInfo {
     fn default() -> Self {
-        SegmentInfo { timecode_scale_ns: 1_000_000, duration_ticks: None, muxing_app: None, writing_app: None, title: None }
+        SegmentInfo {
+            timecode_scale_ns: 1_000_000,
+            duration_ticks: None,
+            muxing_app: None,
+            writing_app: None,
+            title: None,
+        }
     }
 }
 
@@ -152,7 +158,9 @@ pub struct SegmentLayout {
 /// (kind `NotMine`), so automatic backend selection can try another reader.
 pub fn read_layout(buf: &[u8]) -> Result<SegmentLayout, BackendError> {
     if buf.is_empty() {
-        return Err(BackendError::bad_data("at byte 0: file is empty, expected an EBML header (1A 45 DF A3)"));
+        return Err(BackendError::bad_data(
+            "at byte 0: file is empty, expected an EBML header (1A 45 DF A3)",
+        ));
     }
     let magic = id::EBML.to_be_bytes();
     let head_len = buf.len().min(4);
@@ -162,8 +170,8 @@ pub fn read_layout(buf: &[u8]) -> Result<SegmentLayout, BackendError> {
             format!("at byte 0: not a Matroska file (expected the EBML header 1A 45 DF A3, found {:02X?})", &buf[..head_len]),
         ));
     }
-    let mut top = Children::with_unknown_sizes(buf, 0..buf.len(), &[], &[]);
-    let header = top.next().unwrap_or_else(|| Err(EbmlError::new(0, "expected an EBML header")))?;
+    let first = Children::new(buf, 0..buf.len()).next();
+    let header = first.unwrap_or_else(|| Err(EbmlError::new(0, "expected an EBML header")))?;
     check_doc_type(buf, &header)?;
     let segment = find_segment(buf, header.body_end)?;
     read_segment(buf, &segment)
@@ -181,11 +189,17 @@ fn check_doc_type(buf: &[u8], header: &Element) -> Result<(), BackendError> {
         Some("matroska") => Ok(()),
         Some(other) => Err(BackendError::new(
             ErrorKind::NotMine,
-            format!("at byte {}: EBML DocType {other:?}, expected \"matroska\"", header.offset),
+            format!(
+                "at byte {}: EBML DocType {other:?}, expected \"matroska\"",
+                header.offset
+            ),
         )),
         None => Err(BackendError::new(
             ErrorKind::NotMine,
-            format!("at byte {}: EBML header has no DocType, expected \"matroska\"", header.offset),
+            format!(
+                "at byte {}: EBML header has no DocType, expected \"matroska\"",
+                header.offset
+            ),
         )),
     }
 }
@@ -196,9 +210,15 @@ fn check_doc_type(buf: &[u8], header: &Element) -> Result<(), BackendError> {
 fn find_segment(buf: &[u8], mut pos: usize) -> Result<Element, BackendError> {
     while pos < buf.len() {
         let (el_id, id_len) = ebml::read_id(buf, pos)?;
-        let (size, size_len) = ebml::read_vint(buf, pos + id_len, &format!("the size of element 0x{el_id:X}"))?;
+        let (size, size_len) = ebml::read_vint(
+            buf,
+            pos + id_len,
+            &format!("the size of element 0x{el_id:X}"),
+        )?;
         let body_start = pos + id_len + size_len;
-        let declared_end = size.and_then(|s| usize::try_from(s).ok()).and_then(|s| body_start.checked_add(s));
+        let declared_end = size
+            .and_then(|s| usize::try_from(s).ok())
+            .and_then(|s| body_start.checked_add(s));
         let body_end = match declared_end {
             Some(end) if end <= buf.len() => end,
             Some(_) if el_id == id::SEGMENT => {
@@ -207,19 +227,34 @@ fn find_segment(buf: &[u8], mut pos: usize) -> Result<Element, BackendError> {
             }
             None if el_id == id::SEGMENT => buf.len(),
             _ => {
-                return Err(EbmlError::new(pos, format!("element 0x{el_id:X} runs past the end of the file ({} bytes)", buf.len()))
-                    .into())
+                return Err(EbmlError::new(
+                    pos,
+                    format!(
+                        "element 0x{el_id:X} runs past the end of the file ({} bytes)",
+                        buf.len()
+                    ),
+                )
+                .into())
             }
         };
         if body_start > body_end {
             return Err(EbmlError::new(pos, "element header runs past the end of the file").into());
         }
         if el_id == id::SEGMENT {
-            return Ok(Element { id: el_id, offset: pos, body_start, body_end });
+            return Ok(Element {
+                id: el_id,
+                offset: pos,
+                body_start,
+                body_end,
+            });
         }
         pos = body_end;
     }
-    Err(EbmlError::new(pos, "expected a Segment (18 53 80 67) after the EBML header, found end of file").into())
+    Err(EbmlError::new(
+        pos,
+        "expected a Segment (18 53 80 67) after the EBML header, found end of file",
+    )
+    .into())
 }
 
 fn read_segment(buf: &[u8], segment: &Element) -> Result<SegmentLayout, BackendError> {
@@ -247,7 +282,11 @@ fn read_segment(buf: &[u8], segment: &Element) -> Result<SegmentLayout, BackendE
         }
     }
     if !seen_tracks {
-        return Err(EbmlError::new(segment.offset, "Segment has no Tracks element (16 54 AE 6B)").into());
+        return Err(EbmlError::new(
+            segment.offset,
+            "Segment has no Tracks element (16 54 AE 6B)",
+        )
+        .into());
     }
     Ok(layout)
 }
@@ -260,7 +299,10 @@ fn read_info(buf: &[u8], info: &Element) -> Result<SegmentInfo, EbmlError> {
             id::TIMECODE_SCALE => {
                 out.timecode_scale_ns = ebml::read_uint(buf, &child)?;
                 if out.timecode_scale_ns == 0 {
-                    return Err(EbmlError::new(child.offset, "TimecodeScale 0, expected a positive number of ns per tick"));
+                    return Err(EbmlError::new(
+                        child.offset,
+                        "TimecodeScale 0, expected a positive number of ns per tick",
+                    ));
                 }
             }
             id::DURATION => out.duration_ticks = Some(ebml::read_float(buf, &child)?),
@@ -285,7 +327,10 @@ fn read_tracks(buf: &[u8], tracks: &Element) -> Result<Vec<TrackEntry>, EbmlErro
 }
 
 fn read_track_entry(buf: &[u8], entry: &Element) -> Result<TrackEntry, EbmlError> {
-    let mut t = TrackEntry { offset: entry.offset, ..TrackEntry::default() };
+    let mut t = TrackEntry {
+        offset: entry.offset,
+        ..TrackEntry::default()
+    };
     for child in Children::new(buf, entry.body()) {
         let child = child?;
         match child.id {
@@ -310,7 +355,10 @@ fn read_track_entry(buf: &[u8], entry: &Element) -> Result<TrackEntry, EbmlError
         }
     }
     if t.number == 0 {
-        return Err(EbmlError::new(entry.offset, "TrackEntry without a TrackNumber (D7), expected a number ≥ 1"));
+        return Err(EbmlError::new(
+            entry.offset,
+            "TrackEntry without a TrackNumber (D7), expected a number ≥ 1",
+        ));
     }
     Ok(t)
 }
@@ -322,7 +370,10 @@ fn read_attachments(buf: &[u8], attachments: &Element) -> Result<Vec<AttachedFil
         if child.id != id::ATTACHED_FILE {
             continue;
         }
-        let mut file = AttachedFile { offset: child.offset, ..AttachedFile::default() };
+        let mut file = AttachedFile {
+            offset: child.offset,
+            ..AttachedFile::default()
+        };
         let mut has_data = false;
         for field in Children::new(buf, child.body()) {
             let field = field?;
@@ -338,7 +389,10 @@ fn read_attachments(buf: &[u8], attachments: &Element) -> Result<Vec<AttachedFil
             }
         }
         if !has_data {
-            return Err(EbmlError::new(child.offset, "AttachedFile without FileData (46 5C)"));
+            return Err(EbmlError::new(
+                child.offset,
+                "AttachedFile without FileData (46 5C)",
+            ));
         }
         out.push(file);
     }
@@ -373,8 +427,14 @@ fn read_tags(buf: &[u8], tags: &Element) -> Result<Vec<SimpleTag>, EbmlError> {
                     _ => {}
                 }
             }
-            let name = name.ok_or_else(|| EbmlError::new(st.offset, "SimpleTag without a TagName (45 A3)"))?;
-            out.push(SimpleTag { offset: st.offset, target, name, value });
+            let name = name
+                .ok_or_else(|| EbmlError::new(st.offset, "SimpleTag without a TagName (45 A3)"))?;
+            out.push(SimpleTag {
+                offset: st.offset,
+                target,
+                name,
+                value,
+            });
         }
     }
     Ok(out)

@@ -1,4 +1,5 @@
 //! Reader tests: synthetic recordings built with a tiny EBML writer, and damage done to the real one.
+#![allow(clippy::unwrap_used)] // tests may abort
 
 use vfa_backend::{ErrorKind, ImuSample, PixelFormat};
 
@@ -45,7 +46,13 @@ fn text(el_id: u32, s: &str) -> Vec<u8> {
     el(el_id, s.as_bytes())
 }
 
-fn bitmapinfoheader(width: u32, height: u32, bit_count: u16, fourcc: &[u8; 4], size_image: u32) -> Vec<u8> {
+fn bitmapinfoheader(
+    width: u32,
+    height: u32,
+    bit_count: u16,
+    fourcc: &[u8; 4],
+    size_image: u32,
+) -> Vec<u8> {
     let mut b = Vec::with_capacity(40);
     b.extend(40u32.to_le_bytes());
     b.extend(width.to_le_bytes());
@@ -183,11 +190,21 @@ impl Synth {
     fn build(&self) -> Vec<u8> {
         let header = master(
             id::EBML,
-            &[uint(0x4286, 1), uint(0x42F7, 1), uint(0x42F2, 4), uint(0x42F3, 8), text(id::DOC_TYPE, "matroska")],
+            &[
+                uint(0x4286, 1),
+                uint(0x42F7, 1),
+                uint(0x42F2, 4),
+                uint(0x42F3, 8),
+                text(id::DOC_TYPE, "matroska"),
+            ],
         );
         let info = master(
             id::INFO,
-            &[uint(id::TIMECODE_SCALE, 1000), text(id::MUXING_APP, "test-mux"), text(id::WRITING_APP, "k4arecord-test")],
+            &[
+                uint(id::TIMECODE_SCALE, 1000),
+                text(id::MUXING_APP, "test-mux"),
+                text(id::WRITING_APP, "k4arecord-test"),
+            ],
         );
         let video_track = |number: u64, uid: u64, name: &str, w: u32, h: u32, private: Vec<u8>| {
             master(
@@ -200,15 +217,36 @@ impl Synth {
                     text(id::NAME, name),
                     el(id::CODEC_PRIVATE, &private),
                     uint(id::DEFAULT_DURATION, FRAME_PERIOD_NS),
-                    master(id::VIDEO, &[uint(id::PIXEL_WIDTH, u64::from(w)), uint(id::PIXEL_HEIGHT, u64::from(h))]),
+                    master(
+                        id::VIDEO,
+                        &[
+                            uint(id::PIXEL_WIDTH, u64::from(w)),
+                            uint(id::PIXEL_HEIGHT, u64::from(h)),
+                        ],
+                    ),
                 ],
             )
         };
-        let depth_private = || bitmapinfoheader(DEPTH_W, DEPTH_H, 16, &self.depth_fourcc, DEPTH_W * DEPTH_H * 2);
+        let depth_private = || {
+            bitmapinfoheader(
+                DEPTH_W,
+                DEPTH_H,
+                16,
+                &self.depth_fourcc,
+                DEPTH_W * DEPTH_H * 2,
+            )
+        };
         let tracks = master(
             id::TRACKS,
             &[
-                video_track(1, COLOR_UID, "COLOR", 1280, 720, bitmapinfoheader(1280, 720, 24, &self.color_fourcc, 0)),
+                video_track(
+                    1,
+                    COLOR_UID,
+                    "COLOR",
+                    1280,
+                    720,
+                    bitmapinfoheader(1280, 720, 24, &self.color_fourcc, 0),
+                ),
                 video_track(2, DEPTH_UID, "DEPTH", DEPTH_W, DEPTH_H, depth_private()),
                 video_track(3, IR_UID, "IR", DEPTH_W, DEPTH_H, depth_private()),
                 master(
@@ -239,15 +277,27 @@ impl Synth {
             master(
                 id::TAG,
                 &[
-                    master(id::TARGETS, &[text(id::TARGET_TYPE, "TRACK"), uint(id::TAG_TRACK_UID, uid)]),
-                    master(id::SIMPLE_TAG, &[text(id::TAG_NAME, name), text(id::TAG_STRING, value)]),
+                    master(
+                        id::TARGETS,
+                        &[text(id::TARGET_TYPE, "TRACK"), uint(id::TAG_TRACK_UID, uid)],
+                    ),
+                    master(
+                        id::SIMPLE_TAG,
+                        &[text(id::TAG_NAME, name), text(id::TAG_STRING, value)],
+                    ),
                 ],
             )
         };
         let segment_tag = |name: &str, value: &str| {
             master(
                 id::TAG,
-                &[master(id::TARGETS, &[]), master(id::SIMPLE_TAG, &[text(id::TAG_NAME, name), text(id::TAG_STRING, value)])],
+                &[
+                    master(id::TARGETS, &[]),
+                    master(
+                        id::SIMPLE_TAG,
+                        &[text(id::TAG_NAME, name), text(id::TAG_STRING, value)],
+                    ),
+                ],
             )
         };
         let mut tags = vec![el(id::CRC32, &[0; 4])];
@@ -268,11 +318,17 @@ impl Synth {
                     &[
                         master(
                             id::TARGETS,
-                            &[text(id::TARGET_TYPE, "ATTACHMENT"), uint(id::TAG_ATTACHMENT_UID, CALIBRATION_UID)],
+                            &[
+                                text(id::TARGET_TYPE, "ATTACHMENT"),
+                                uint(id::TAG_ATTACHMENT_UID, CALIBRATION_UID),
+                            ],
                         ),
                         master(
                             id::SIMPLE_TAG,
-                            &[text(id::TAG_NAME, "K4A_CALIBRATION_FILE"), text(id::TAG_STRING, "calibration.json")],
+                            &[
+                                text(id::TAG_NAME, "K4A_CALIBRATION_FILE"),
+                                text(id::TAG_STRING, "calibration.json"),
+                            ],
                         ),
                     ],
                 ),
@@ -306,7 +362,10 @@ fn garbage_is_not_mine_and_empty_is_bad_data() {
     assert!(err.to_string().contains("at byte 0"), "{err}");
     let err = open_err(Vec::new());
     assert_eq!(err.kind(), ErrorKind::BadData);
-    assert!(err.to_string().contains("at byte 0: file is empty"), "{err}");
+    assert!(
+        err.to_string().contains("at byte 0: file is empty"),
+        "{err}"
+    );
     // A 2-byte prefix of the EBML magic is a cut-off Matroska file, not someone else's.
     let err = open_err(vec![0x1A, 0x45]);
     assert_eq!(err.kind(), ErrorKind::BadData, "{err}");
@@ -325,7 +384,14 @@ fn other_doc_types_and_plain_matroska_are_not_mine() {
         id::SEGMENT,
         &[master(
             id::TRACKS,
-            &[master(id::TRACK_ENTRY, &[uint(id::TRACK_NUMBER, 1), text(id::NAME, "Video"), text(id::CODEC_ID, "V_VP9")])],
+            &[master(
+                id::TRACK_ENTRY,
+                &[
+                    uint(id::TRACK_NUMBER, 1),
+                    text(id::NAME, "Video"),
+                    text(id::CODEC_ID, "V_VP9"),
+                ],
+            )],
         )],
     ));
     let err = open_err(plain);
@@ -343,12 +409,18 @@ fn unknown_colour_fourcc_is_unsupported_and_named() {
     let err = open_err(synth.build());
     assert_eq!(err.kind(), ErrorKind::Unsupported, "{err}");
     let msg = err.to_string();
-    assert!(msg.contains("track 1 (COLOR)") && msg.contains("\"H264\"") && msg.contains("at byte "), "{msg}");
+    assert!(
+        msg.contains("track 1 (COLOR)") && msg.contains("\"H264\"") && msg.contains("at byte "),
+        "{msg}"
+    );
     let mut synth = Synth::new(b"{}".to_vec());
     synth.depth_fourcc = *b"Y16 ";
     let err = open_err(synth.build());
     assert_eq!(err.kind(), ErrorKind::Unsupported, "{err}");
-    assert!(err.to_string().contains("track 2 (DEPTH)") && err.to_string().contains("b16g"), "{err}");
+    assert!(
+        err.to_string().contains("track 2 (DEPTH)") && err.to_string().contains("b16g"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -357,20 +429,32 @@ fn missing_calibration_attachment_is_bad_data() {
     synth.with_calibration = false;
     let err = open_err(synth.build());
     assert_eq!(err.kind(), ErrorKind::BadData);
-    assert!(err.to_string().contains("no calibration.json attachment (K4A_CALIBRATION_FILE)"), "{err}");
+    assert!(
+        err.to_string()
+            .contains("no calibration.json attachment (K4A_CALIBRATION_FILE)"),
+        "{err}"
+    );
 }
 
 #[test]
 fn invalid_calibration_json_names_the_attachment_offset() {
     let err = open_err(Synth::new(b"{ not json".to_vec()).build());
     assert_eq!(err.kind(), ErrorKind::BadData);
-    assert!(err.to_string().contains("calibration attachment (10 bytes)") && err.to_string().contains("at byte "), "{err}");
+    assert!(
+        err.to_string()
+            .contains("calibration attachment (10 bytes)")
+            && err.to_string().contains("at byte "),
+        "{err}"
+    );
 }
 
 // ---------------------------------------------------------------------------------------------------
 // Shared data: the real calibration JSON for synthetic files, and the real recording itself.
 
-const SHARED_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data/k4a/pyk4a-recording");
+const SHARED_DIR: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../../../shared/data/k4a/pyk4a-recording"
+);
 
 /// Reads a shared-data file, or returns `None` (skip) when the data is absent — unless
 /// `VFAD_REQUIRE_SHARED_DATA=1`, when absence fails the test.
@@ -398,7 +482,16 @@ fn synthetic_recording(calibration_json: Vec<u8>) -> Vec<u8> {
         cluster(
             0,
             &[
-                block_group(4, 0, &[imu_bytes(s, 1.0), imu_bytes(s + 1_000_000, 2.0), imu_bytes(s + 2_000_000, 3.0)], Lacing::Xiph),
+                block_group(
+                    4,
+                    0,
+                    &[
+                        imu_bytes(s, 1.0),
+                        imu_bytes(s + 1_000_000, 2.0),
+                        imu_bytes(s + 2_000_000, 3.0),
+                    ],
+                    Lacing::Xiph,
+                ),
                 simple_block(1, 0, &jpeg(1)),
                 simple_block(2, 0, &b16g_payload(1000)),
                 simple_block(3, 0, &b16g_payload(50)),
@@ -410,24 +503,49 @@ fn synthetic_recording(calibration_json: Vec<u8>) -> Vec<u8> {
         cluster(
             200_000,
             &[
-                block_group(4, -10_000, &[imu_bytes(s + 190_000_000, 4.0), imu_bytes(s + 195_000_000, 5.0)], Lacing::Ebml),
+                block_group(
+                    4,
+                    -10_000,
+                    &[
+                        imu_bytes(s + 190_000_000, 4.0),
+                        imu_bytes(s + 195_000_000, 5.0),
+                    ],
+                    Lacing::Ebml,
+                ),
                 simple_block(1, 0, &jpeg(2)),
                 simple_block(2, 1, &b16g_payload(2000)),
                 simple_block(9, 0, b"custom"),
                 simple_block(3, 0, &b16g_payload(60)),
-                block_group(4, 1000, &[imu_bytes(s + 200_000_000, 6.0), imu_bytes(s + 250_000_000, 7.0)], Lacing::Fixed),
+                block_group(
+                    4,
+                    1000,
+                    &[
+                        imu_bytes(s + 200_000_000, 6.0),
+                        imu_bytes(s + 250_000_000, 7.0),
+                    ],
+                    Lacing::Fixed,
+                ),
             ],
             true,
         ),
         // Cluster at 400,000 µs: colour only (depth and IR dropped), then one unlaced IMU sample after it.
-        cluster(400_000, &[simple_block(1, 0, &jpeg(3)), block_group(4, 20_000, &[imu_bytes(s + 420_000_000, 8.0)], Lacing::None)], false),
+        cluster(
+            400_000,
+            &[
+                simple_block(1, 0, &jpeg(3)),
+                block_group(4, 20_000, &[imu_bytes(s + 420_000_000, 8.0)], Lacing::None),
+            ],
+            false,
+        ),
     ];
     synth.build()
 }
 
 #[test]
 fn synthetic_shared_data_recording_regroups_every_block_form() {
-    let Some(json) = shared_data("calibration.json") else { return };
+    let Some(json) = shared_data("calibration.json") else {
+        return;
+    };
     let mut reader = MkvReader::from_bytes("synthetic.mkv", synthetic_recording(json)).unwrap();
     assert_eq!(reader.info().serial, "SYNTH0001");
     assert_eq!(reader.info().properties["depth_mode"], "NFOV_2X2BINNED");
@@ -440,14 +558,39 @@ fn synthetic_shared_data_recording_regroups_every_block_form() {
     }
     assert_eq!(captures.len(), 4);
     let ts = |img: &Option<vfa_backend::Image>| img.as_ref().map(|i| i.timestamp.device_ns);
-    let accel_x = |c: &vfa_backend::Capture| c.imu.iter().map(|s| s.accel_m_per_s2[0]).collect::<Vec<_>>();
+    let accel_x = |c: &vfa_backend::Capture| {
+        c.imu
+            .iter()
+            .map(|s| s.accel_m_per_s2[0])
+            .collect::<Vec<_>>()
+    };
 
     let c = &captures[0];
-    assert_eq!((ts(&c.color), ts(&c.depth), ts(&c.ir)), (Some(1_000_000_000), Some(1_000_000_000), Some(1_000_000_000)));
+    assert_eq!(
+        (ts(&c.color), ts(&c.depth), ts(&c.ir)),
+        (
+            Some(1_000_000_000),
+            Some(1_000_000_000),
+            Some(1_000_000_000)
+        )
+    );
     // Only the sample at the capture time belongs to it; the later two wait for the next capture.
     assert_eq!(accel_x(c), vec![1.0]);
     let color = c.color.as_ref().unwrap();
-    assert_eq!((color.format, color.width, color.height, color.data.as_slice()), (PixelFormat::Mjpeg, 1280, 720, &[0xFF, 0xD8, 1, 0xFF, 0xD9][..]));
+    assert_eq!(
+        (
+            color.format,
+            color.width,
+            color.height,
+            color.data.as_slice()
+        ),
+        (
+            PixelFormat::Mjpeg,
+            1280,
+            720,
+            &[0xFF, 0xD8, 1, 0xFF, 0xD9][..]
+        )
+    );
     let depth = c.depth.as_ref().unwrap();
     assert_eq!(depth.format, PixelFormat::Depth16);
     assert_eq!(depth.u16_at(0, 0), Some(1000));
@@ -456,13 +599,23 @@ fn synthetic_shared_data_recording_regroups_every_block_form() {
     assert_eq!(c.ir.as_ref().unwrap().format, PixelFormat::Ir16);
 
     let c = &captures[1];
-    assert_eq!((ts(&c.color), ts(&c.depth), ts(&c.ir)), (Some(1_200_000_000), Some(1_200_001_000), Some(1_200_000_000)));
+    assert_eq!(
+        (ts(&c.color), ts(&c.depth), ts(&c.ir)),
+        (
+            Some(1_200_000_000),
+            Some(1_200_001_000),
+            Some(1_200_000_000)
+        )
+    );
     assert_eq!(c.depth.as_ref().unwrap().u16_at(1, 1), Some(2002));
     // ≤ 1.200001 s: the two left over, both EBML-laced ones, and the first fixed-laced one.
     assert_eq!(accel_x(c), vec![2.0, 3.0, 4.0, 5.0, 6.0]);
 
     let c = &captures[2];
-    assert_eq!((ts(&c.color), c.depth.is_none(), c.ir.is_none()), (Some(1_400_000_000), true, true));
+    assert_eq!(
+        (ts(&c.color), c.depth.is_none(), c.ir.is_none()),
+        (Some(1_400_000_000), true, true)
+    );
     assert_eq!(c.color.as_ref().unwrap().data[2], 3);
     assert_eq!(accel_x(c), vec![7.0]);
 
@@ -476,18 +629,28 @@ fn synthetic_shared_data_recording_regroups_every_block_form() {
     while let Some(c) = reader.next_capture().unwrap() {
         again.push(c);
     }
-    assert_eq!(format!("{again:?}"), format!("{captures:?}"), "rewind must replay identically");
+    assert_eq!(
+        format!("{again:?}"),
+        format!("{captures:?}"),
+        "rewind must replay identically"
+    );
 }
 
 #[test]
 fn synthetic_shared_data_wrong_depth_payload_size_names_the_offset() {
-    let Some(json) = shared_data("calibration.json") else { return };
+    let Some(json) = shared_data("calibration.json") else {
+        return;
+    };
     let mut synth = Synth::new(json);
     synth.clusters = vec![cluster(0, &[simple_block(2, 0, &[0u8; 100])], false)];
     let mut reader = MkvReader::from_bytes("short.mkv", synth.build()).unwrap();
     let err = reader.next_capture().unwrap_err();
     assert_eq!(err.kind(), ErrorKind::BadData);
-    assert!(err.to_string().contains("DEPTH image of 100 bytes, expected 320·288·2 = 184320"), "{err}");
+    assert!(
+        err.to_string()
+            .contains("DEPTH image of 100 bytes, expected 320·288·2 = 184320"),
+        "{err}"
+    );
     assert!(err.to_string().starts_with("short.mkv: at byte "), "{err}");
 }
 
@@ -506,7 +669,10 @@ fn open_and_read_all(bytes: Vec<u8>) -> Result<usize, String> {
 
 fn assert_ok_or_located(result: Result<usize, String>, what: &str) {
     if let Err(msg) = result {
-        assert!(msg.contains("at byte "), "{what}: error without an offset: {msg}");
+        assert!(
+            msg.contains("at byte "),
+            "{what}: error without an offset: {msg}"
+        );
     }
 }
 
@@ -520,10 +686,22 @@ fn damage_offsets(len: usize, header_step: usize) -> Vec<usize> {
 
 #[test]
 fn real_recording_truncated_anywhere_shared_data() {
-    let Some(file) = shared_data("recording.mkv") else { return };
+    let Some(file) = shared_data("recording.mkv") else {
+        return;
+    };
     let mut ok = 0;
     let mut located = 0;
-    for cut in damage_offsets(file.len(), 997).into_iter().chain([1, 4, 40, 52, 1338, 7481, 7546, 7560, file.len() - 1]) {
+    for cut in damage_offsets(file.len(), 997).into_iter().chain([
+        1,
+        4,
+        40,
+        52,
+        1338,
+        7481,
+        7546,
+        7560,
+        file.len() - 1,
+    ]) {
         let result = open_and_read_all(file[..cut].to_vec());
         if result.is_ok() {
             ok += 1;
@@ -540,7 +718,9 @@ fn real_recording_truncated_anywhere_shared_data() {
 
 #[test]
 fn real_recording_with_flipped_bytes_shared_data() {
-    let Some(file) = shared_data("recording.mkv") else { return };
+    let Some(file) = shared_data("recording.mkv") else {
+        return;
+    };
     // Every byte of the EBML header, SeekHead, Info and Tracks, then every 7th through Tags.
     let mut offsets: Vec<usize> = (0..1700).collect();
     offsets.extend((1700..7600).step_by(7));
@@ -554,7 +734,9 @@ fn real_recording_with_flipped_bytes_shared_data() {
 
 #[test]
 fn real_recording_with_ff_runs_shared_data() {
-    let Some(file) = shared_data("recording.mkv") else { return };
+    let Some(file) = shared_data("recording.mkv") else {
+        return;
+    };
     for at in damage_offsets(file.len(), 47) {
         for run in [1usize, 4, 9] {
             let mut bytes = file.clone();
@@ -567,20 +749,27 @@ fn real_recording_with_ff_runs_shared_data() {
 
 #[test]
 fn real_recording_without_attachments_id_shared_data() {
-    let Some(mut file) = shared_data("recording.mkv") else { return };
+    let Some(mut file) = shared_data("recording.mkv") else {
+        return;
+    };
     // The Attachments element (1941A469) sits at byte 1692; a different 4-byte id makes it an unknown element.
     assert_eq!(&file[1692..1696], &[0x19, 0x41, 0xA4, 0x69]);
     file[1695] = 0x6A;
     let err = open_err(file);
     assert_eq!(err.kind(), ErrorKind::BadData);
-    assert!(err.to_string().contains("no calibration.json attachment (K4A_CALIBRATION_FILE)"), "{err}");
+    assert!(
+        err.to_string()
+            .contains("no calibration.json attachment (K4A_CALIBRATION_FILE)"),
+        "{err}"
+    );
 }
 
 #[test]
 fn real_recording_truncated_mid_image_names_the_cluster_shared_data() {
-    let Some(file) = shared_data("recording.mkv") else { return };
+    let Some(file) = shared_data("recording.mkv") else {
+        return;
+    };
     // Cut inside the colour block of cluster 2 (at 7546): the Segment is clamped, the Cluster overruns.
     let err = open_and_read_all(file[..100_000].to_vec()).unwrap_err();
     assert!(err.contains("at byte 7546: element 0x1F43B675"), "{err}");
 }
-
