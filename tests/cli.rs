@@ -188,3 +188,28 @@ fn export_frames_of_the_default_take() {
     assert!(!dir.path().join("000005_color.png").exists());
     assert!(!dir.path().join("000002_color.png").exists());
 }
+
+#[test]
+fn loop_replays_past_the_end() {
+    let out = vfad(&["--backend", "replay", "--speed", "max", "--loop", "--frames", "45", "--json"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let lines: Vec<serde_json::Value> = stdout(&out).lines().map(|l| serde_json::from_str(l).expect("JSON line")).collect();
+    assert_eq!(lines.len(), 46, "45 captures and a summary");
+    // Capture 30 is the first capture again, with the first capture's device time.
+    assert_eq!(lines[30]["device_timestamp_ns"], lines[0]["device_timestamp_ns"]);
+    assert_eq!(lines[45]["summary"]["captures_processed"], 45);
+}
+
+#[test]
+fn calibration_json_with_a_missing_field_names_it() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let bad = dir.path().join("cal.json");
+    std::fs::write(&bad, r#"{"CalibrationInformation": {"Cameras": [], "InertialSensors": [], "Metadata": {}}}"#).expect("write");
+    let out = vfad(&["inspect", "--calibration", bad.to_str().expect("utf-8")]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = stderr(&out);
+    assert!(err.contains("cal.json") && err.contains("CalibrationInformation"), "{err}");
+    std::fs::write(&bad, "{ not json").expect("write");
+    let out = vfad(&["inspect", "--calibration", bad.to_str().expect("utf-8")]);
+    assert!(stderr(&out).contains("not valid JSON"), "{}", stderr(&out));
+}
