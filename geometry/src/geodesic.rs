@@ -36,6 +36,11 @@ const SOURCE_BLOCK: usize = 16;
 type Block<'s, 'o> = (&'s [&'s [u32]], &'o mut [Vec<f64>]);
 
 /// Boundary condition of the heat step on meshes with boundary (the Poisson step is always Neumann).
+///
+/// Measured on a jittered 101² plane, source 0.05 from an edge, m = 5: mean/max relative error
+/// Neumann 1.9/28 %, Dirichlet 6.0/22 %, averaged 0.5/6.2 % (`tests/geodesic.rs`). A Dirichlet solution is
+/// zero for a source *on* the boundary, so there `Averaged` equals `Neumann` and `Dirichlet` alone gives
+/// no distance at all (all zeros); use `Dirichlet` only for interior sources.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum HeatBoundary {
@@ -50,8 +55,10 @@ pub enum HeatBoundary {
 pub struct HeatParams {
     /// `m` in the heat time `t = m·h²`, `h` = mean edge length. The paper's `m = 1` loses the far field
     /// to round-off on fine meshes (u spans ~47 orders of magnitude at 36 k vertices,
-    /// `shared/notes/network.md` §6.2); 4–10 is accurate. Measured with this code: see
-    /// `tests/geodesic.rs`.
+    /// `shared/notes/network.md` §6.2); 4–10 is accurate there (10 k-vertex sphere, this code: mean/max
+    /// 0.65/4.1 % at m = 1, 0.42/3.9 % at m = 5). Larger t smooths more near boundaries, slits and where
+    /// fronts meet (bias O(√t)): on the coarse 468-vertex face with its mouth cut, m = 1–2 is more
+    /// accurate than 5.
     pub time_factor: f64,
     pub boundary: HeatBoundary,
     /// Worker threads for [`HeatGeodesics::distances_from_each`] (1 = the caller's thread only).
@@ -431,6 +438,7 @@ fn replace_rows_by_identity(m: &mut SparseColMat<usize, f64>, rows: &[bool]) {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)] // tests may abort
 mod tests {
     use super::*;
     use glam::Vec3;

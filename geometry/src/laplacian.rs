@@ -196,6 +196,7 @@ impl MeshLaplacian {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)] // tests may abort
 mod tests {
     use super::*;
     use glam::Vec3;

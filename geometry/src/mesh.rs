@@ -29,11 +29,17 @@ pub struct Aabb {
 }
 
 impl Aabb {
-    pub const EMPTY: Aabb = Aabb { min: Vec3::splat(f32::INFINITY), max: Vec3::splat(f32::NEG_INFINITY) };
+    pub const EMPTY: Aabb = Aabb {
+        min: Vec3::splat(f32::INFINITY),
+        max: Vec3::splat(f32::NEG_INFINITY),
+    };
 
     /// The smallest box holding all `points`; [`Aabb::EMPTY`] for none.
     pub fn from_points(points: &[Vec3]) -> Aabb {
-        points.iter().fold(Aabb::EMPTY, |b, &p| Aabb { min: b.min.min(p), max: b.max.max(p) })
+        points.iter().fold(Aabb::EMPTY, |b, &p| Aabb {
+            min: b.min.min(p),
+            max: b.max.max(p),
+        })
     }
 
     pub fn is_empty(&self) -> bool {
@@ -75,7 +81,10 @@ impl Aabb {
 
 impl TriMesh {
     pub fn new(positions: Vec<Vec3>, triangles: Vec<[u32; 3]>) -> TriMesh {
-        TriMesh { positions, triangles }
+        TriMesh {
+            positions,
+            triangles,
+        }
     }
 
     pub fn vertex_count(&self) -> usize {
@@ -179,9 +188,17 @@ pub struct AvatarMesh {
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum MeshError {
     #[error("{what} has {got} entries, expected one per render vertex ({expected})")]
-    AttributeLength { what: &'static str, got: usize, expected: usize },
+    AttributeLength {
+        what: &'static str,
+        got: usize,
+        expected: usize,
+    },
     #[error("triangle {triangle} uses vertex {index}, but there are only {vertex_count} vertices")]
-    IndexOutOfRange { triangle: usize, index: u32, vertex_count: usize },
+    IndexOutOfRange {
+        triangle: usize,
+        index: u32,
+        vertex_count: usize,
+    },
     #[error("vertex {index} has a non-finite position {position:?}")]
     NonFinite { index: usize, position: [f32; 3] },
 }
@@ -206,17 +223,23 @@ impl AvatarMesh {
             .map(|(t, tri)| {
                 let mut out = [0u32; 3];
                 for k in 0..3 {
-                    out[k] = *welded.map.get(tri[k] as usize).ok_or(MeshError::IndexOutOfRange {
-                        triangle: t,
-                        index: tri[k],
-                        vertex_count: positions.len(),
-                    })?;
+                    out[k] =
+                        *welded
+                            .map
+                            .get(tri[k] as usize)
+                            .ok_or(MeshError::IndexOutOfRange {
+                                triangle: t,
+                                index: tri[k],
+                                vertex_count: positions.len(),
+                            })?;
                 }
                 Ok(out)
             })
             .collect::<Result<Vec<_>, MeshError>>()?;
         let source = TriMesh::new(welded.positions, source_triangles);
-        AvatarMesh::from_parts(source, positions, normals, uvs, colors, triangles, welded.map)
+        AvatarMesh::from_parts(
+            source, positions, normals, uvs, colors, triangles, welded.map,
+        )
     }
 
     /// Assembles an avatar from an already-known source mesh and render mapping, checking lengths and
@@ -235,7 +258,11 @@ impl AvatarMesh {
             if got == n || (optional && got == 0) {
                 Ok(())
             } else {
-                Err(MeshError::AttributeLength { what, got, expected: n })
+                Err(MeshError::AttributeLength {
+                    what,
+                    got,
+                    expected: n,
+                })
             }
         };
         check("normals", normals.len(), true)?;
@@ -245,14 +272,29 @@ impl AvatarMesh {
         let render = TriMesh::new(Vec::new(), triangles);
         for (t, tri) in render.triangles.iter().enumerate() {
             if let Some(&index) = tri.iter().find(|&&i| i as usize >= n) {
-                return Err(MeshError::IndexOutOfRange { triangle: t, index, vertex_count: n });
+                return Err(MeshError::IndexOutOfRange {
+                    triangle: t,
+                    index,
+                    vertex_count: n,
+                });
             }
         }
         if let Some((triangle, index)) = source.first_bad_index() {
-            return Err(MeshError::IndexOutOfRange { triangle, index, vertex_count: source.vertex_count() });
+            return Err(MeshError::IndexOutOfRange {
+                triangle,
+                index,
+                vertex_count: source.vertex_count(),
+            });
         }
-        if let Some(&index) = render_to_source.iter().find(|&&s| s as usize >= source.vertex_count()) {
-            return Err(MeshError::IndexOutOfRange { triangle: 0, index, vertex_count: source.vertex_count() });
+        if let Some(&index) = render_to_source
+            .iter()
+            .find(|&&s| s as usize >= source.vertex_count())
+        {
+            return Err(MeshError::IndexOutOfRange {
+                triangle: 0,
+                index,
+                vertex_count: source.vertex_count(),
+            });
         }
         let mut avatar = AvatarMesh {
             source,
@@ -266,8 +308,11 @@ impl AvatarMesh {
         };
         if avatar.render_normals.is_empty() {
             let source_normals = avatar.source.vertex_normals();
-            avatar.render_normals =
-                avatar.render_to_source.iter().map(|&s| source_normals[s as usize]).collect();
+            avatar.render_normals = avatar
+                .render_to_source
+                .iter()
+                .map(|&s| source_normals[s as usize])
+                .collect();
         }
         Ok(avatar)
     }
@@ -301,7 +346,8 @@ impl AvatarMesh {
         if source_positions.len() != self.source.vertex_count() {
             return false;
         }
-        self.source.vertex_normals_into(source_positions, scratch_normals);
+        self.source
+            .vertex_normals_into(source_positions, scratch_normals);
         out_positions.clear();
         out_normals.clear();
         // `from_parts` checked every render_to_source index.
@@ -315,12 +361,16 @@ impl AvatarMesh {
 
 fn check_positions(positions: &[Vec3]) -> Result<(), MeshError> {
     match positions.iter().position(|p| !p.is_finite()) {
-        Some(index) => Err(MeshError::NonFinite { index, position: positions[index].to_array() }),
+        Some(index) => Err(MeshError::NonFinite {
+            index,
+            position: positions[index].to_array(),
+        }),
         None => Ok(()),
     }
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)] // tests may abort on unexpected failures
 mod tests {
     use super::*;
 
@@ -376,7 +426,12 @@ mod tests {
         let mut pos = Vec::new();
         let mut nrm = Vec::new();
         let mut scratch = Vec::new();
-        let moved: Vec<Vec3> = avatar.source.positions.iter().map(|&q| q + Vec3::Z).collect();
+        let moved: Vec<Vec3> = avatar
+            .source
+            .positions
+            .iter()
+            .map(|&q| q + Vec3::Z)
+            .collect();
         assert!(avatar.pose_render(&moved, &mut pos, &mut nrm, &mut scratch));
         assert_eq!(pos[5], p[3] + Vec3::Z);
         assert!(!avatar.pose_render(&moved[..3], &mut pos, &mut nrm, &mut scratch));
@@ -393,7 +448,10 @@ mod tests {
             &WeldOptions::default(),
         )
         .unwrap_err();
-        assert!(matches!(err, MeshError::IndexOutOfRange { index: 7, .. }), "{err}");
+        assert!(
+            matches!(err, MeshError::IndexOutOfRange { index: 7, .. }),
+            "{err}"
+        );
         let err = AvatarMesh::from_render_data(
             vec![Vec3::ZERO, Vec3::X, Vec3::NAN],
             vec![],
@@ -403,7 +461,10 @@ mod tests {
             &WeldOptions::default(),
         )
         .unwrap_err();
-        assert!(matches!(err, MeshError::NonFinite { index: 2, .. }), "{err}");
+        assert!(
+            matches!(err, MeshError::NonFinite { index: 2, .. }),
+            "{err}"
+        );
         let err = AvatarMesh::from_render_data(
             vec![Vec3::ZERO, Vec3::X, Vec3::Y],
             vec![Vec3::Z],
@@ -413,6 +474,13 @@ mod tests {
             &WeldOptions::default(),
         )
         .unwrap_err();
-        assert_eq!(err, MeshError::AttributeLength { what: "normals", got: 1, expected: 3 });
+        assert_eq!(
+            err,
+            MeshError::AttributeLength {
+                what: "normals",
+                got: 1,
+                expected: 3
+            }
+        );
     }
 }

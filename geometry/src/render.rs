@@ -55,7 +55,11 @@ impl<'a> RenderMesh<'a> {
     /// The same mesh with other positions and normals (a deformed frame, see
     /// [`AvatarMesh::pose_render`]).
     pub fn with_pose(self, positions: &'a [Vec3], normals: &'a [Vec3]) -> RenderMesh<'a> {
-        RenderMesh { positions, normals, ..self }
+        RenderMesh {
+            positions,
+            normals,
+            ..self
+        }
     }
 }
 
@@ -86,15 +90,26 @@ impl Default for RenderSettings {
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum RenderError {
     #[error("render mesh {what} has {got} entries, expected 0 or {expected} (one per position)")]
-    AttributeLength { what: &'static str, got: usize, expected: usize },
+    AttributeLength {
+        what: &'static str,
+        got: usize,
+        expected: usize,
+    },
     #[error("render triangle {triangle} uses vertex {index}, but there are only {vertex_count} positions")]
-    IndexOutOfRange { triangle: usize, index: u32, vertex_count: usize },
+    IndexOutOfRange {
+        triangle: usize,
+        index: u32,
+        vertex_count: usize,
+    },
 }
 
 #[derive(Debug, thiserror::Error)]
 pub enum PngError {
     #[error("{path}: {source}")]
-    Write { path: String, source: image::ImageError },
+    Write {
+        path: String,
+        source: image::ImageError,
+    },
 }
 
 /// One rendered frame (row-major, row 0 at the top). See the module doc for the per-pixel meaning.
@@ -153,7 +168,11 @@ impl RenderOutput {
             }
         }
         let span = (hi - lo).max(f32::MIN_POSITIVE);
-        const STOPS: [[f32; 3]; 3] = [[40.0, 20.0, 90.0], [200.0, 60.0, 80.0], [255.0, 240.0, 150.0]];
+        const STOPS: [[f32; 3]; 3] = [
+            [40.0, 20.0, 90.0],
+            [200.0, 60.0, 80.0],
+            [255.0, 240.0, 150.0],
+        ];
         let bytes: Vec<u8> = self
             .depth
             .iter()
@@ -163,7 +182,11 @@ impl RenderOutput {
                     return [0u8; 3];
                 }
                 let near = ((hi - d) / span).clamp(0.0, 1.0) * 2.0;
-                let (k, f) = if near >= 1.0 { (1, near - 1.0) } else { (0, near) };
+                let (k, f) = if near >= 1.0 {
+                    (1, near - 1.0)
+                } else {
+                    (0, near)
+                };
                 let c = Vec3::from(STOPS[k]).lerp(Vec3::from(STOPS[k + 1]), f);
                 [c.x as u8, c.y as u8, c.z as u8]
             })
@@ -173,12 +196,26 @@ impl RenderOutput {
 }
 
 fn save_rgb(path: &Path, bytes: &[u8], width: u32, height: u32) -> Result<(), PngError> {
-    image::save_buffer_with_format(path, bytes, width, height, image::ExtendedColorType::Rgb8, image::ImageFormat::Png)
-        .map_err(|source| PngError::Write { path: path.display().to_string(), source })
+    image::save_buffer_with_format(
+        path,
+        bytes,
+        width,
+        height,
+        image::ExtendedColorType::Rgb8,
+        image::ImageFormat::Png,
+    )
+    .map_err(|source| PngError::Write {
+        path: path.display().to_string(),
+        source,
+    })
 }
 
 /// Renders into a new output buffer.
-pub fn render(mesh: &RenderMesh<'_>, camera: &Camera, settings: &RenderSettings) -> Result<RenderOutput, RenderError> {
+pub fn render(
+    mesh: &RenderMesh<'_>,
+    camera: &Camera,
+    settings: &RenderSettings,
+) -> Result<RenderOutput, RenderError> {
     let mut out = RenderOutput::new(camera.width, camera.height);
     render_into(mesh, camera, settings, &mut out)?;
     Ok(out)
@@ -221,7 +258,10 @@ fn clip_polygon(input: &[ClipVertex], plane: usize, output: &mut [ClipVertex; MA
         }
         if (da >= 0.0) != (db >= 0.0) && n < MAX_POLY {
             let t = da / (da - db);
-            output[n] = ClipVertex { clip: a.clip.lerp(b.clip, t), bary: a.bary.lerp(b.bary, t) };
+            output[n] = ClipVertex {
+                clip: a.clip.lerp(b.clip, t),
+                bary: a.bary.lerp(b.bary, t),
+            };
             n += 1;
         }
     }
@@ -248,7 +288,9 @@ struct Target<'o> {
 
 /// Rasterises one screen triangle with the fixed-point edge functions and tie rule.
 fn raster_triangle(v: [ScreenVertex; 3], id: u32, cull_back_faces: bool, t: &mut Target<'_>) {
-    let edge = |a: &ScreenVertex, b: &ScreenVertex, px: i64, py: i64| (b.x - a.x) * (py - a.y) - (b.y - a.y) * (px - a.x);
+    let edge = |a: &ScreenVertex, b: &ScreenVertex, px: i64, py: i64| {
+        (b.x - a.x) * (py - a.y) - (b.y - a.y) * (px - a.x)
+    };
     let area = edge(&v[0], &v[1], v[2].x, v[2].y);
     if area == 0 {
         return;
@@ -291,13 +333,21 @@ fn raster_triangle(v: [ScreenVertex; 3], id: u32, cull_back_faces: bool, t: &mut
     }
     let inv_area = 1.0 / area as f32;
     let w = [v[0].inv_w, v[1].inv_w, v[2].inv_w];
-    let bw = [v[0].bary * v[0].inv_w, v[1].bary * v[1].inv_w, v[2].bary * v[2].inv_w];
+    let bw = [
+        v[0].bary * v[0].inv_w,
+        v[1].bary * v[1].inv_w,
+        v[2].bary * v[2].inv_w,
+    ];
     for py in y0..=y1 {
         let mut e = row;
         let base = (py * t.width) as usize;
         for px in x0..=x1 {
             if e[0] + bias[0] >= 0 && e[1] + bias[1] >= 0 && e[2] + bias[2] >= 0 {
-                let l = [e[0] as f32 * inv_area, e[1] as f32 * inv_area, e[2] as f32 * inv_area];
+                let l = [
+                    e[0] as f32 * inv_area,
+                    e[1] as f32 * inv_area,
+                    e[2] as f32 * inv_area,
+                ];
                 let s = l[0] * w[0] + l[1] * w[1] + l[2] * w[2];
                 let depth = 1.0 / s;
                 let i = base + px as usize;
@@ -327,9 +377,17 @@ pub fn render_into(
     out: &mut RenderOutput,
 ) -> Result<(), RenderError> {
     let n = mesh.positions.len();
-    for (what, got) in [("normals", mesh.normals.len()), ("uvs", mesh.uvs.len()), ("colours", mesh.colors.len())] {
+    for (what, got) in [
+        ("normals", mesh.normals.len()),
+        ("uvs", mesh.uvs.len()),
+        ("colours", mesh.colors.len()),
+    ] {
         if got != 0 && got != n {
-            return Err(RenderError::AttributeLength { what, got, expected: n });
+            return Err(RenderError::AttributeLength {
+                what,
+                got,
+                expected: n,
+            });
         }
     }
     out.resize(camera.width, camera.height);
@@ -351,18 +409,29 @@ pub fn render_into(
         let ndc_y = c.clip.y * inv_w;
         let px = (ndc_x + 1.0) * 0.5 * width;
         let py = (1.0 - ndc_y) * 0.5 * height;
-        ScreenVertex { x: (px * SUB).round() as i64, y: (py * SUB).round() as i64, inv_w, bary: c.bary }
+        ScreenVertex {
+            x: (px * SUB).round() as i64,
+            y: (py * SUB).round() as i64,
+            inv_w,
+            bary: c.bary,
+        }
     };
     let corners = [Vec3::X, Vec3::Y, Vec3::Z];
     for (ti, tri) in mesh.triangles.iter().enumerate() {
         let mut cv = [ClipVertex::default(); 3];
         for k in 0..3 {
-            let p = *mesh.positions.get(tri[k] as usize).ok_or(RenderError::IndexOutOfRange {
-                triangle: ti,
-                index: tri[k],
-                vertex_count: n,
-            })?;
-            cv[k] = ClipVertex { clip: clip_from_world * p.extend(1.0), bary: corners[k] };
+            let p = *mesh
+                .positions
+                .get(tri[k] as usize)
+                .ok_or(RenderError::IndexOutOfRange {
+                    triangle: ti,
+                    index: tri[k],
+                    vertex_count: n,
+                })?;
+            cv[k] = ClipVertex {
+                clip: clip_from_world * p.extend(1.0),
+                bary: corners[k],
+            };
         }
         let mut all_inside = true;
         let mut rejected = false;
@@ -378,7 +447,12 @@ pub fn render_into(
             continue;
         }
         if all_inside {
-            raster_triangle(cv.map(|c| to_screen(&c)), ti as u32, settings.cull_back_faces, &mut target);
+            raster_triangle(
+                cv.map(|c| to_screen(&c)),
+                ti as u32,
+                settings.cull_back_faces,
+                &mut target,
+            );
             continue;
         }
         let mut a = [ClipVertex::default(); MAX_POLY];
@@ -397,14 +471,24 @@ pub fn render_into(
         }
         let first = to_screen(&a[0]);
         for k in 1..count - 1 {
-            raster_triangle([first, to_screen(&a[k]), to_screen(&a[k + 1])], ti as u32, settings.cull_back_faces, &mut target);
+            raster_triangle(
+                [first, to_screen(&a[k]), to_screen(&a[k + 1])],
+                ti as u32,
+                settings.cull_back_faces,
+                &mut target,
+            );
         }
     }
     shade(mesh, camera, settings, out);
     Ok(())
 }
 
-fn shade(mesh: &RenderMesh<'_>, camera: &Camera, settings: &RenderSettings, out: &mut RenderOutput) {
+fn shade(
+    mesh: &RenderMesh<'_>,
+    camera: &Camera,
+    settings: &RenderSettings,
+    out: &mut RenderOutput,
+) {
     let rotation = Mat3::from_mat4(camera.camera_from_world);
     let light = settings.light_in_camera.normalize_or_zero();
     let textured = mesh.texture.filter(|_| !mesh.uvs.is_empty());
@@ -426,7 +510,9 @@ fn shade(mesh: &RenderMesh<'_>, camera: &Camera, settings: &RenderSettings, out:
             mesh.normals[i0] * b.x + mesh.normals[i1] * b.y + mesh.normals[i2] * b.z
         };
         let mut normal = (rotation * normal_world).normalize_or_zero();
-        let point = camera.camera_from_world.transform_point3(p[0] * b.x + p[1] * b.y + p[2] * b.z);
+        let point = camera
+            .camera_from_world
+            .transform_point3(p[0] * b.x + p[1] * b.y + p[2] * b.z);
         if normal.dot(-point) < 0.0 {
             normal = -normal;
         }
@@ -434,7 +520,11 @@ fn shade(mesh: &RenderMesh<'_>, camera: &Camera, settings: &RenderSettings, out:
         let vertex_color = if mesh.colors.is_empty() {
             None
         } else {
-            Some(Vec3::from(mesh.colors[i0]) * b.x + Vec3::from(mesh.colors[i1]) * b.y + Vec3::from(mesh.colors[i2]) * b.z)
+            Some(
+                Vec3::from(mesh.colors[i0]) * b.x
+                    + Vec3::from(mesh.colors[i1]) * b.y
+                    + Vec3::from(mesh.colors[i2]) * b.z,
+            )
         };
         let albedo = match (textured, vertex_color) {
             (Some(tex), vc) => {
@@ -445,29 +535,47 @@ fn shade(mesh: &RenderMesh<'_>, camera: &Camera, settings: &RenderSettings, out:
             (None, None) => grey,
         };
         let c = albedo * (settings.ambient + (1.0 - settings.ambient) * lambert) * 255.0;
-        out.color[i] = [c.x.clamp(0.0, 255.0) as u8, c.y.clamp(0.0, 255.0) as u8, c.z.clamp(0.0, 255.0) as u8];
+        out.color[i] = [
+            c.x.clamp(0.0, 255.0) as u8,
+            c.y.clamp(0.0, 255.0) as u8,
+            c.z.clamp(0.0, 255.0) as u8,
+        ];
     }
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)] // tests may abort on unexpected failures
 mod tests {
     use super::*;
     use glam::Mat4;
 
     /// Camera at the origin looking down −Z, focal 100 px, 64×64, principal point at the centre.
     fn camera() -> Camera {
-        Camera::from_intrinsics(100.0, 100.0, 32.0, 32.0, 64, 64, 0.1, 100.0, Mat4::IDENTITY).unwrap()
+        Camera::from_intrinsics(100.0, 100.0, 32.0, 32.0, 64, 64, 0.1, 100.0, Mat4::IDENTITY)
+            .unwrap()
     }
 
     fn mesh<'a>(p: &'a [Vec3], t: &'a [[u32; 3]]) -> RenderMesh<'a> {
-        RenderMesh { positions: p, normals: &[], uvs: &[], colors: &[], triangles: t, texture: None }
+        RenderMesh {
+            positions: p,
+            normals: &[],
+            uvs: &[],
+            colors: &[],
+            triangles: t,
+            texture: None,
+        }
     }
 
     #[test]
     fn square_at_known_depth_covers_exact_pixels() {
         // A square x, y ∈ [−0.4, 0.4] at z = −4: projects to u = 100·x/4 + 32 ∈ [22, 42] — exactly on
         // pixel boundaries, so pixels 22..=41 in x and y (20×20 = 400) have their centres inside.
-        let p = [Vec3::new(-0.4, -0.4, -4.0), Vec3::new(0.4, -0.4, -4.0), Vec3::new(0.4, 0.4, -4.0), Vec3::new(-0.4, 0.4, -4.0)];
+        let p = [
+            Vec3::new(-0.4, -0.4, -4.0),
+            Vec3::new(0.4, -0.4, -4.0),
+            Vec3::new(0.4, 0.4, -4.0),
+            Vec3::new(-0.4, 0.4, -4.0),
+        ];
         let t = [[0, 1, 2], [0, 2, 3]];
         let out = render(&mesh(&p, &t), &camera(), &RenderSettings::default()).unwrap();
         assert_eq!(out.foreground_pixels(), 400);
@@ -489,7 +597,11 @@ mod tests {
     fn tilted_triangle_depth_is_perspective_correct() {
         // The plane z = −4 − 0.5·x, i.e. d = 4 + 0.5·x. Along the ray of pixel column centre u,
         // x = a·d with a = (u − 32)/100, so d = 4 / (1 − 0.5·a).
-        let p = [Vec3::new(-1.0, -1.0, -3.5), Vec3::new(1.0, -1.0, -4.5), Vec3::new(0.0, 1.0, -4.0)];
+        let p = [
+            Vec3::new(-1.0, -1.0, -3.5),
+            Vec3::new(1.0, -1.0, -4.5),
+            Vec3::new(0.0, 1.0, -4.0),
+        ];
         let t = [[0, 1, 2]];
         let out = render(&mesh(&p, &t), &camera(), &RenderSettings::default()).unwrap();
         let cam = camera();
@@ -502,7 +614,11 @@ mod tests {
                 }
                 let a = (x as f32 + 0.5 - 32.0) / 100.0;
                 let expect = 4.0 / (1.0 - 0.5 * a);
-                assert!((out.depth[i] - expect).abs() < 1e-4, "{x},{y}: {} vs {expect}", out.depth[i]);
+                assert!(
+                    (out.depth[i] - expect).abs() < 1e-4,
+                    "{x},{y}: {} vs {expect}",
+                    out.depth[i]
+                );
                 // Barycentrics reconstruct the surface point seen through the pixel centre.
                 let b = out.bary[i];
                 let q = p[0] * b[0] + p[1] * b[1] + p[2] * b[2];
@@ -544,7 +660,11 @@ mod tests {
     fn near_plane_clipping_keeps_the_visible_part() {
         // A floor triangle reaching behind the camera: only the part in front (z < −0.1) is drawn and
         // its depth at every pixel matches the plane y = −1: d = 100/(v − 32) for pixel row centre v.
-        let p = [Vec3::new(-5.0, -1.0, 5.0), Vec3::new(5.0, -1.0, 5.0), Vec3::new(0.0, -1.0, -50.0)];
+        let p = [
+            Vec3::new(-5.0, -1.0, 5.0),
+            Vec3::new(5.0, -1.0, 5.0),
+            Vec3::new(0.0, -1.0, -50.0),
+        ];
         let t = [[0, 1, 2]];
         let out = render(&mesh(&p, &t), &camera(), &RenderSettings::default()).unwrap();
         assert!(out.foreground_pixels() > 100);
@@ -562,7 +682,14 @@ mod tests {
     #[test]
     fn culling_and_z_order() {
         // Two overlapping squares; the nearer one wins. Counter-clockwise as seen from the camera.
-        let sq = |z: f32, s: f32| [Vec3::new(-s, -s, z), Vec3::new(s, -s, z), Vec3::new(s, s, z), Vec3::new(-s, s, z)];
+        let sq = |z: f32, s: f32| {
+            [
+                Vec3::new(-s, -s, z),
+                Vec3::new(s, -s, z),
+                Vec3::new(s, s, z),
+                Vec3::new(-s, s, z),
+            ]
+        };
         let mut p = sq(-5.0, 1.0).to_vec();
         p.extend(sq(-3.0, 0.2));
         let t = [[0, 1, 2], [0, 2, 3], [4, 5, 6], [4, 6, 7]];
@@ -570,22 +697,51 @@ mod tests {
         let centre = out.index(32, 32);
         assert!(out.triangle[centre] >= 2);
         assert!((out.depth[centre] - 3.0).abs() < 1e-5);
-        let settings = RenderSettings { cull_back_faces: true, ..Default::default() };
-        assert_eq!(render(&mesh(&p, &t), &camera(), &settings).unwrap().foreground_pixels(), out.foreground_pixels());
+        let settings = RenderSettings {
+            cull_back_faces: true,
+            ..Default::default()
+        };
+        assert_eq!(
+            render(&mesh(&p, &t), &camera(), &settings)
+                .unwrap()
+                .foreground_pixels(),
+            out.foreground_pixels()
+        );
         let flipped: Vec<[u32; 3]> = t.iter().map(|t| [t[0], t[2], t[1]]).collect();
-        assert_eq!(render(&mesh(&p, &flipped), &camera(), &settings).unwrap().foreground_pixels(), 0);
+        assert_eq!(
+            render(&mesh(&p, &flipped), &camera(), &settings)
+                .unwrap()
+                .foreground_pixels(),
+            0
+        );
     }
 
     #[test]
     fn texture_and_lighting() {
         // A square facing the camera with a one-colour texture: colour = texel·(ambient + (1−ambient)·l_z).
-        let p = [Vec3::new(-1.0, -1.0, -4.0), Vec3::new(1.0, -1.0, -4.0), Vec3::new(1.0, 1.0, -4.0), Vec3::new(-1.0, 1.0, -4.0)];
+        let p = [
+            Vec3::new(-1.0, -1.0, -4.0),
+            Vec3::new(1.0, -1.0, -4.0),
+            Vec3::new(1.0, 1.0, -4.0),
+            Vec3::new(-1.0, 1.0, -4.0),
+        ];
         let uv = [Vec2::ZERO, Vec2::X, Vec2::ONE, Vec2::Y];
         let n = [Vec3::Z; 4];
         let t = [[0, 1, 2], [0, 2, 3]];
         let tex = Texture::new(1, 1, vec![[200, 100, 50]]).unwrap();
-        let m = RenderMesh { positions: &p, normals: &n, uvs: &uv, colors: &[], triangles: &t, texture: Some(&tex) };
-        let s = RenderSettings { ambient: 0.2, light_in_camera: Vec3::new(0.0, 0.6, 0.8), ..Default::default() };
+        let m = RenderMesh {
+            positions: &p,
+            normals: &n,
+            uvs: &uv,
+            colors: &[],
+            triangles: &t,
+            texture: Some(&tex),
+        };
+        let s = RenderSettings {
+            ambient: 0.2,
+            light_in_camera: Vec3::new(0.0, 0.6, 0.8),
+            ..Default::default()
+        };
         let out = render(&m, &camera(), &s).unwrap();
         let k = 0.2 + 0.8 * 0.8;
         let c = out.color[out.index(32, 32)];
@@ -597,10 +753,17 @@ mod tests {
     fn bad_meshes_are_errors() {
         let p = [Vec3::ZERO; 3];
         assert!(matches!(
-            render(&mesh(&p, &[[0, 1, 3]]), &camera(), &RenderSettings::default()),
+            render(
+                &mesh(&p, &[[0, 1, 3]]),
+                &camera(),
+                &RenderSettings::default()
+            ),
             Err(RenderError::IndexOutOfRange { index: 3, .. })
         ));
-        let m = RenderMesh { normals: &[Vec3::Z], ..mesh(&p, &[]) };
+        let m = RenderMesh {
+            normals: &[Vec3::Z],
+            ..mesh(&p, &[])
+        };
         assert!(render(&m, &camera(), &RenderSettings::default()).is_err());
     }
 }

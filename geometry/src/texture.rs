@@ -17,23 +17,41 @@ pub struct Texture {
 #[derive(Debug, thiserror::Error)]
 pub enum TextureError {
     #[error("texture {path}: {source}")]
-    Decode { path: String, source: image::ImageError },
+    Decode {
+        path: String,
+        source: image::ImageError,
+    },
     #[error("texture {what}: {width}×{height} needs {expected} pixels, got {got}")]
-    Size { what: String, width: u32, height: u32, expected: usize, got: usize },
+    Size {
+        what: String,
+        width: u32,
+        height: u32,
+        expected: usize,
+        got: usize,
+    },
 }
 
 impl Texture {
     pub fn new(width: u32, height: u32, rgb: Vec<[u8; 3]>) -> Result<Texture, TextureError> {
         let expected = width as usize * height as usize;
         if rgb.len() != expected || expected == 0 {
-            return Err(TextureError::Size { what: "buffer".into(), width, height, expected, got: rgb.len() });
+            return Err(TextureError::Size {
+                what: "buffer".into(),
+                width,
+                height,
+                expected,
+                got: rgb.len(),
+            });
         }
         Ok(Texture { width, height, rgb })
     }
 
     /// Decodes a PNG or JPEG file (any channel layout; alpha is dropped).
     pub fn load(path: &Path) -> Result<Texture, TextureError> {
-        let img = image::open(path).map_err(|source| TextureError::Decode { path: path.display().to_string(), source })?;
+        let img = image::open(path).map_err(|source| TextureError::Decode {
+            path: path.display().to_string(),
+            source,
+        })?;
         Ok(Texture::from_image(img))
     }
 
@@ -41,7 +59,11 @@ impl Texture {
         let rgb = img.into_rgb8();
         let (width, height) = rgb.dimensions();
         let pixels = rgb.pixels().map(|p| p.0).collect();
-        Texture { width, height, rgb: pixels }
+        Texture {
+            width,
+            height,
+            rgb: pixels,
+        }
     }
 
     fn texel(&self, x: i64, y: i64) -> Vec3 {
@@ -68,6 +90,7 @@ impl Texture {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)] // tests may abort on unexpected failures
 mod tests {
     use super::*;
 

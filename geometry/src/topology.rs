@@ -70,7 +70,10 @@ impl MeshReport {
                 referenced[i as usize] = true;
             }
             let [a, b, c] = tri.map(|i| mesh.positions[i as usize]);
-            let longest = (b - a).length_squared().max((c - b).length_squared()).max((a - c).length_squared());
+            let longest = (b - a)
+                .length_squared()
+                .max((c - b).length_squared())
+                .max((a - c).length_squared());
             let repeated = tri[0] == tri[1] || tri[1] == tri[2] || tri[2] == tri[0];
             if repeated || (b - a).cross(c - a).length() <= 1e-10 * longest {
                 degenerate += 1;
@@ -110,7 +113,9 @@ impl MeshReport {
                 _ => non_manifold_edges += 1,
             }
         }
-        let boundary_loops = (0..n as u32).filter(|&v| on_boundary[v as usize] && boundary_uf.find(v) == v).count();
+        let boundary_loops = (0..n as u32)
+            .filter(|&v| on_boundary[v as usize] && boundary_uf.find(v) == v)
+            .count();
 
         MeshReport {
             vertex_count: n,
@@ -132,15 +137,27 @@ impl MeshReport {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)] // tests may abort on unexpected failures
 mod tests {
     use super::*;
     use glam::Vec3;
 
     /// A closed tetrahedron (4 vertices, 6 edges, no boundary).
     fn tetrahedron(offset: Vec3, first: u32) -> (Vec<Vec3>, Vec<[u32; 3]>) {
-        let p = vec![Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::Z].into_iter().map(|q| q + offset).collect();
+        let p = vec![Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::Z]
+            .into_iter()
+            .map(|q| q + offset)
+            .collect();
         let f = first;
-        (p, vec![[f, f + 2, f + 1], [f, f + 1, f + 3], [f + 1, f + 2, f + 3], [f, f + 3, f + 2]])
+        (
+            p,
+            vec![
+                [f, f + 2, f + 1],
+                [f, f + 1, f + 3],
+                [f + 1, f + 2, f + 3],
+                [f, f + 3, f + 2],
+            ],
+        )
     }
 
     #[test]

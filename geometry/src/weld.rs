@@ -20,7 +20,9 @@ pub struct WeldOptions {
 
 impl Default for WeldOptions {
     fn default() -> Self {
-        WeldOptions { relative_tolerance: 1e-6 }
+        WeldOptions {
+            relative_tolerance: 1e-6,
+        }
     }
 }
 
@@ -35,7 +37,11 @@ pub struct Welded {
 
 fn exact_key(p: Vec3) -> [u32; 3] {
     // +0.0 makes −0.0 equal to 0.0; NaN never reaches here (callers check finiteness).
-    [(p.x + 0.0).to_bits(), (p.y + 0.0).to_bits(), (p.z + 0.0).to_bits()]
+    [
+        (p.x + 0.0).to_bits(),
+        (p.y + 0.0).to_bits(),
+        (p.z + 0.0).to_bits(),
+    ]
 }
 
 /// Merges equal and near-equal positions (see [`WeldOptions`]). Source vertices are numbered in
@@ -44,7 +50,10 @@ fn exact_key(p: Vec3) -> [u32; 3] {
 /// tolerance, so chains of points each just within tolerance of the next do not all merge.
 pub fn weld_positions(positions: &[Vec3], options: &WeldOptions) -> Welded {
     let tolerance = options.relative_tolerance.max(0.0) * Aabb::from_points(positions).diagonal();
-    let mut out = Welded { positions: Vec::new(), map: Vec::with_capacity(positions.len()) };
+    let mut out = Welded {
+        positions: Vec::new(),
+        map: Vec::with_capacity(positions.len()),
+    };
     let mut exact: HashMap<[u32; 3], u32> = HashMap::with_capacity(positions.len());
     // Grid of cell size `tolerance`: a point within tolerance of p lies in p's cell or a neighbour.
     let mut grid: HashMap<[i64; 3], Vec<u32>> = HashMap::new();
@@ -65,8 +74,9 @@ pub fn weld_positions(positions: &[Vec3], options: &WeldOptions) -> Welded {
                 for dy in -1..=1 {
                     for dz in -1..=1 {
                         if let Some(list) = grid.get(&[c[0] + dx, c[1] + dy, c[2] + dz]) {
-                            if let Some(&s) =
-                                list.iter().find(|&&s| out.positions[s as usize].distance(p) <= tolerance)
+                            if let Some(&s) = list
+                                .iter()
+                                .find(|&&s| out.positions[s as usize].distance(p) <= tolerance)
                             {
                                 found = Some(s);
                                 break 'search;
@@ -94,13 +104,25 @@ pub fn weld_positions(positions: &[Vec3], options: &WeldOptions) -> Welded {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)] // tests may abort on unexpected failures
 mod tests {
     use super::*;
 
     #[test]
     fn exact_duplicates_merge_in_first_occurrence_order() {
-        let p = vec![Vec3::X, Vec3::Y, Vec3::X, Vec3::new(-0.0, 1.0, 0.0), Vec3::Z];
-        let w = weld_positions(&p, &WeldOptions { relative_tolerance: 0.0 });
+        let p = vec![
+            Vec3::X,
+            Vec3::Y,
+            Vec3::X,
+            Vec3::new(-0.0, 1.0, 0.0),
+            Vec3::Z,
+        ];
+        let w = weld_positions(
+            &p,
+            &WeldOptions {
+                relative_tolerance: 0.0,
+            },
+        );
         assert_eq!(w.positions, vec![Vec3::X, Vec3::Y, Vec3::Z]);
         assert_eq!(w.map, vec![0, 1, 0, 1, 2]);
     }
@@ -114,15 +136,27 @@ mod tests {
             Vec3::new(0.017, 0.0, 0.0),  // within 0.01732 of vertex 0
             Vec3::new(0.0, 0.0175, 0.0), // just outside
         ];
-        let w = weld_positions(&p, &WeldOptions { relative_tolerance: 1e-3 });
+        let w = weld_positions(
+            &p,
+            &WeldOptions {
+                relative_tolerance: 1e-3,
+            },
+        );
         assert_eq!(w.map, vec![0, 1, 0, 2]);
-        let exact = weld_positions(&p, &WeldOptions { relative_tolerance: 0.0 });
+        let exact = weld_positions(
+            &p,
+            &WeldOptions {
+                relative_tolerance: 0.0,
+            },
+        );
         assert_eq!(exact.map, vec![0, 1, 2, 3]);
     }
 
     #[test]
     fn no_duplicates_is_identity() {
-        let p: Vec<Vec3> = (0..100).map(|i| Vec3::new(i as f32, (i * i) as f32 * 0.01, 0.0)).collect();
+        let p: Vec<Vec3> = (0..100)
+            .map(|i| Vec3::new(i as f32, (i * i) as f32 * 0.01, 0.0))
+            .collect();
         let w = weld_positions(&p, &WeldOptions::default());
         assert_eq!(w.map, (0..100).collect::<Vec<u32>>());
         assert_eq!(w.positions, p);

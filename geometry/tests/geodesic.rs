@@ -2,6 +2,7 @@
 //! on a plane, the way around a slit, unreached components, and the real MediaPipe face with its mouth
 //! cut open. Errors are relative, over vertices farther than 3·h from the source (the heat method smooths
 //! the cone tip at the source over a few edges, where relative error is meaningless).
+#![allow(clippy::unwrap_used)]
 
 #[path = "geodesic_fixtures.rs"]
 mod fixtures;

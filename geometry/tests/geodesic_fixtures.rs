@@ -1,6 +1,6 @@
 //! Procedural meshes with known geodesic distances, shared by the geodesic tests and bench
 //! (`#[path]`-included; compiled alone it is a test crate with no tests).
-#![allow(dead_code)]
+#![allow(dead_code, clippy::unwrap_used)]
 
 use std::collections::HashMap;
 

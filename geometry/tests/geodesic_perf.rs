@@ -2,6 +2,7 @@
 //! `cargo test -p vfa-geometry --release --test geodesic_perf -- --ignored --nocapture`.
 //! With `VFAD_GEODESIC_OBJ_DIR=DIR` it also writes the spheres as `DIR/icosphere_{n}.obj` for
 //! `benches/potpourri3d_heat.py`.
+#![allow(clippy::unwrap_used)]
 
 #[path = "geodesic_fixtures.rs"]
 mod fixtures;

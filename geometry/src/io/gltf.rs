@@ -23,7 +23,10 @@ use crate::mesh::AvatarMesh;
 use crate::texture::Texture;
 
 fn gltf_error(path: &Path, source: ::gltf::Error) -> MeshIoError {
-    MeshIoError::Gltf { path: path.display().to_string(), source }
+    MeshIoError::Gltf {
+        path: path.display().to_string(),
+        source,
+    }
 }
 
 #[derive(Default)]
@@ -45,7 +48,12 @@ fn texture_from_gltf(path: &Path, data: ::gltf::image::Data) -> Result<Texture, 
         Format::R8G8 => 2,
         Format::R8G8B8 => 3,
         Format::R8G8B8A8 => 4,
-        other => return Err(format_error(path, format!("base-colour texture has unsupported pixel format {other:?} (need 8-bit)"))),
+        other => {
+            return Err(format_error(
+                path,
+                format!("base-colour texture has unsupported pixel format {other:?} (need 8-bit)"),
+            ))
+        }
     };
     let rgb = data
         .pixels
@@ -68,16 +76,30 @@ fn gather_node(
 ) -> Result<(), MeshIoError> {
     // Malformed files can make cycles; glTF forbids them, real scenes are shallow.
     if depth > 256 {
-        return Err(format_error(path, format!("node {} nests deeper than 256 levels (cycle?)", node.index())));
+        return Err(format_error(
+            path,
+            format!(
+                "node {} nests deeper than 256 levels (cycle?)",
+                node.index()
+            ),
+        ));
     }
     let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
     if let Some(mesh) = node.mesh() {
         let normal_matrix = Mat3::from_mat4(world).inverse().transpose();
         let mirrored = Mat3::from_mat4(world).determinant() < 0.0;
         for (pi, prim) in mesh.primitives().enumerate() {
-            let what = format!("mesh {} ('{}') primitive {pi}", mesh.index(), mesh.name().unwrap_or(""));
+            let what = format!(
+                "mesh {} ('{}') primitive {pi}",
+                mesh.index(),
+                mesh.name().unwrap_or("")
+            );
             if prim.mode() != ::gltf::mesh::Mode::Triangles {
-                log::warn!("{}: {what} has mode {:?}, only triangles are loaded; skipped", path.display(), prim.mode());
+                log::warn!(
+                    "{}: {what} has mode {:?}, only triangles are loaded; skipped",
+                    path.display(),
+                    prim.mode()
+                );
                 continue;
             }
             let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
@@ -88,7 +110,10 @@ fn gather_node(
                 .collect();
             let n = positions.len();
             if let Some(i) = positions.iter().position(|p| !p.is_finite()) {
-                return Err(format_error(path, format!("{what}: POSITION {i} is not finite")));
+                return Err(format_error(
+                    path,
+                    format!("{what}: POSITION {i} is not finite"),
+                ));
             }
             let base = out.positions.len() as u32;
             let indices: Vec<u32> = match reader.read_indices() {
@@ -96,38 +121,56 @@ fn gather_node(
                 None => (0..n as u32).collect(),
             };
             if indices.len() % 3 != 0 {
-                return Err(format_error(path, format!("{what}: {} indices is not a multiple of 3", indices.len())));
+                return Err(format_error(
+                    path,
+                    format!("{what}: {} indices is not a multiple of 3", indices.len()),
+                ));
             }
             if let Some(&bad) = indices.iter().find(|&&i| i as usize >= n) {
-                return Err(format_error(path, format!("{what}: index {bad} out of range for {n} vertices")));
+                return Err(format_error(
+                    path,
+                    format!("{what}: index {bad} out of range for {n} vertices"),
+                ));
             }
             for t in indices.chunks_exact(3) {
                 let tri = [base + t[0], base + t[1], base + t[2]];
-                out.triangles.push(if mirrored { [tri[0], tri[2], tri[1]] } else { tri });
+                out.triangles.push(if mirrored {
+                    [tri[0], tri[2], tri[1]]
+                } else {
+                    tri
+                });
             }
             match reader.read_normals() {
                 Some(ns) => {
-                    let ns: Vec<Vec3> = ns.map(|v| (normal_matrix * Vec3::from(v)).normalize_or_zero()).collect();
+                    let ns: Vec<Vec3> = ns
+                        .map(|v| (normal_matrix * Vec3::from(v)).normalize_or_zero())
+                        .collect();
                     if ns.len() != n {
-                        return Err(format_error(path, format!("{what}: {} normals for {n} positions", ns.len())));
+                        return Err(format_error(
+                            path,
+                            format!("{what}: {} normals for {n} positions", ns.len()),
+                        ));
                     }
                     out.normals.extend(ns);
                 }
                 None => {
                     out.any_normals_missing = true;
-                    out.normals.extend(std::iter::repeat(Vec3::ZERO).take(n));
+                    out.normals.extend(std::iter::repeat_n(Vec3::ZERO, n));
                 }
             }
             match reader.read_tex_coords(0) {
                 Some(uv) => {
                     let uv: Vec<Vec2> = uv.into_f32().map(Vec2::from).collect();
                     if uv.len() != n {
-                        return Err(format_error(path, format!("{what}: {} TEXCOORD_0 for {n} positions", uv.len())));
+                        return Err(format_error(
+                            path,
+                            format!("{what}: {} TEXCOORD_0 for {n} positions", uv.len()),
+                        ));
                     }
                     out.any_uvs = true;
                     out.uvs.extend(uv);
                 }
-                None => out.uvs.extend(std::iter::repeat(Vec2::ZERO).take(n)),
+                None => out.uvs.extend(std::iter::repeat_n(Vec2::ZERO, n)),
             }
             let pbr = prim.material().pbr_metallic_roughness();
             let factor = pbr.base_color_factor();
@@ -136,9 +179,16 @@ fn gather_node(
                 None => vec![[1.0; 3]; n],
             };
             if colors.len() != n {
-                return Err(format_error(path, format!("{what}: {} COLOR_0 for {n} positions", colors.len())));
+                return Err(format_error(
+                    path,
+                    format!("{what}: {} COLOR_0 for {n} positions", colors.len()),
+                ));
             }
-            out.colors.extend(colors.iter().map(|c| [c[0] * factor[0], c[1] * factor[1], c[2] * factor[2]]));
+            out.colors.extend(
+                colors
+                    .iter()
+                    .map(|c| [c[0] * factor[0], c[1] * factor[1], c[2] * factor[2]]),
+            );
             out.positions.extend(positions);
             if let Some(info) = pbr.base_color_texture() {
                 let image = info.texture().source().index();
@@ -161,11 +211,15 @@ fn gather_node(
 
 /// Loads a `.gltf` (external or embedded buffers) or `.glb` avatar.
 pub fn load_gltf(path: &Path, options: &LoadOptions) -> Result<AvatarMesh, MeshIoError> {
-    let ::gltf::Gltf { document, blob } = ::gltf::Gltf::open(path).map_err(|e| gltf_error(path, e))?;
+    let ::gltf::Gltf { document, blob } =
+        ::gltf::Gltf::open(path).map_err(|e| gltf_error(path, e))?;
     let base = path.parent().unwrap_or_else(|| Path::new("."));
-    let buffers = ::gltf::import_buffers(&document, Some(base), blob).map_err(|e| gltf_error(path, e))?;
+    let buffers =
+        ::gltf::import_buffers(&document, Some(base), blob).map_err(|e| gltf_error(path, e))?;
     let mut g = Gathered::default();
-    let scene = document.default_scene().or_else(|| document.scenes().next());
+    let scene = document
+        .default_scene()
+        .or_else(|| document.scenes().next());
     match scene {
         Some(scene) => {
             for node in scene.nodes() {
@@ -189,11 +243,29 @@ pub fn load_gltf(path: &Path, options: &LoadOptions) -> Result<AvatarMesh, MeshI
     if g.triangles.is_empty() {
         return Err(format_error(path, "no triangle mesh in the scene"));
     }
-    let normals = if g.any_normals_missing { Vec::new() } else { g.normals };
+    let normals = if g.any_normals_missing {
+        Vec::new()
+    } else {
+        g.normals
+    };
     let uvs = if g.any_uvs { g.uvs } else { Vec::new() };
-    let colors = if g.colors.iter().all(|c| *c == [1.0; 3]) { Vec::new() } else { g.colors };
-    let mut avatar = AvatarMesh::from_render_data(g.positions, normals, uvs, colors, g.triangles, &options.weld)
-        .map_err(|source| MeshIoError::Mesh { path: path.display().to_string(), source })?;
+    let colors = if g.colors.iter().all(|c| *c == [1.0; 3]) {
+        Vec::new()
+    } else {
+        g.colors
+    };
+    let mut avatar = AvatarMesh::from_render_data(
+        g.positions,
+        normals,
+        uvs,
+        colors,
+        g.triangles,
+        &options.weld,
+    )
+    .map_err(|source| MeshIoError::Mesh {
+        path: path.display().to_string(),
+        source,
+    })?;
     if options.load_texture {
         if let Some(index) = g.texture_image {
             let image = document
@@ -223,7 +295,12 @@ pub enum TakeInterpolation {
 }
 
 /// [`write_gltf_take_with`] with linear interpolation.
-pub fn write_gltf_take(path: &Path, mesh: &AvatarMesh, frames: &[Vec<Vec3>], fps: f32) -> Result<(), MeshIoError> {
+pub fn write_gltf_take(
+    path: &Path,
+    mesh: &AvatarMesh,
+    frames: &[Vec<Vec3>],
+    fps: f32,
+) -> Result<(), MeshIoError> {
     write_gltf_take_with(path, mesh, frames, fps, TakeInterpolation::Linear)
 }
 
@@ -249,10 +326,18 @@ impl BufferBuilder {
     }
 
     fn vec3(&mut self, data: &[Vec3]) -> usize {
-        let bytes: Vec<u8> = data.iter().flat_map(|v| v.to_array()).flat_map(f32::to_le_bytes).collect();
+        let bytes: Vec<u8> = data
+            .iter()
+            .flat_map(|v| v.to_array())
+            .flat_map(f32::to_le_bytes)
+            .collect();
         let view = self.view(&bytes, Some(34962));
         let b = crate::mesh::Aabb::from_points(data);
-        let (min, max) = if b.is_empty() { (Vec3::ZERO, Vec3::ZERO) } else { (b.min, b.max) };
+        let (min, max) = if b.is_empty() {
+            (Vec3::ZERO, Vec3::ZERO)
+        } else {
+            (b.min, b.max)
+        };
         self.accessors.push(json!({
             "bufferView": view, "componentType": 5126, "count": data.len(), "type": "VEC3",
             "min": min.to_array(), "max": max.to_array(),
@@ -263,7 +348,8 @@ impl BufferBuilder {
     fn floats(&mut self, data: &[f32], kind: &str, count: usize, min_max: bool) -> usize {
         let bytes: Vec<u8> = data.iter().flat_map(|f| f.to_le_bytes()).collect();
         let view = self.view(&bytes, None);
-        let mut a = json!({ "bufferView": view, "componentType": 5126, "count": count, "type": kind });
+        let mut a =
+            json!({ "bufferView": view, "componentType": 5126, "count": count, "type": kind });
         if min_max {
             let min = data.iter().copied().fold(f32::INFINITY, f32::min);
             let max = data.iter().copied().fold(f32::NEG_INFINITY, f32::max);
@@ -290,16 +376,38 @@ pub fn write_gltf_take_with(
         return Err(format_error(path, "a take needs at least one frame"));
     }
     if !(fps.is_finite() && fps > 0.0) {
-        return Err(format_error(path, format!("fps must be positive, got {fps}")));
+        return Err(format_error(
+            path,
+            format!("fps must be positive, got {fps}"),
+        ));
     }
     let source_count = mesh.source.vertex_count();
-    if let Some((k, f)) = frames.iter().enumerate().find(|(_, f)| f.len() != source_count) {
-        return Err(format_error(path, format!("frame {k} has {} positions, expected {source_count} (one per source vertex)", f.len())));
+    if let Some((k, f)) = frames
+        .iter()
+        .enumerate()
+        .find(|(_, f)| f.len() != source_count)
+    {
+        return Err(format_error(
+            path,
+            format!(
+                "frame {k} has {} positions, expected {source_count} (one per source vertex)",
+                f.len()
+            ),
+        ));
     }
     let rest = &mesh.render_positions;
-    let mut b = BufferBuilder { bin: Vec::new(), views: Vec::new(), accessors: Vec::new() };
+    let mut b = BufferBuilder {
+        bin: Vec::new(),
+        views: Vec::new(),
+        accessors: Vec::new(),
+    };
 
-    let index_bytes: Vec<u8> = mesh.render_triangles.iter().flatten().flat_map(|i| i.to_le_bytes()).collect();
+    let index_bytes: Vec<u8> = mesh
+        .render_triangles
+        .iter()
+        .flatten()
+        .flat_map(|i| i.to_le_bytes())
+        .collect();
     let index_view = b.view(&index_bytes, Some(34963));
     b.accessors.push(json!({
         "bufferView": index_view, "componentType": 5125, "count": mesh.render_triangles.len() * 3, "type": "SCALAR",
@@ -312,7 +420,10 @@ pub fn write_gltf_take_with(
     }
     if mesh.render_uvs.len() == rest.len() {
         let uv: Vec<f32> = mesh.render_uvs.iter().flat_map(|v| v.to_array()).collect();
-        let view = b.view(&uv.iter().flat_map(|f| f.to_le_bytes()).collect::<Vec<u8>>(), Some(34962));
+        let view = b.view(
+            &uv.iter().flat_map(|f| f.to_le_bytes()).collect::<Vec<u8>>(),
+            Some(34962),
+        );
         b.accessors.push(json!({ "bufferView": view, "componentType": 5126, "count": rest.len(), "type": "VEC2" }));
         attributes["TEXCOORD_0"] = json!(b.accessors.len() - 1);
     }
@@ -336,7 +447,8 @@ pub fn write_gltf_take_with(
     }
     let output = b.floats(&weights, "SCALAR", n * n, false);
 
-    let mut primitive = json!({ "attributes": attributes, "indices": indices, "mode": 4, "targets": targets });
+    let mut primitive =
+        json!({ "attributes": attributes, "indices": indices, "mode": 4, "targets": targets });
     let mut doc = json!({
         "asset": { "version": "2.0", "generator": "vfa-geometry write_gltf_take" },
         "scene": 0,
@@ -368,15 +480,20 @@ pub fn write_gltf_take_with(
     doc["bufferViews"] = Value::Array(b.views);
     doc["accessors"] = Value::Array(b.accessors);
 
-    let is_glb = path.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case("glb"));
+    let is_glb = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("glb"));
     if is_glb {
         doc["buffers"] = json!([{ "byteLength": b.bin.len() }]);
-        let mut json_bytes = serde_json::to_vec(&doc).map_err(|e| format_error(path, e.to_string()))?;
+        let mut json_bytes =
+            serde_json::to_vec(&doc).map_err(|e| format_error(path, e.to_string()))?;
         while json_bytes.len() % 4 != 0 {
             json_bytes.push(b' ');
         }
         let total = 12 + 8 + json_bytes.len() + 8 + b.bin.len();
-        let total = u32::try_from(total).map_err(|_| format_error(path, "take exceeds the 4 GiB GLB limit"))?;
+        let total = u32::try_from(total)
+            .map_err(|_| format_error(path, "take exceeds the 4 GiB GLB limit"))?;
         let mut out = Vec::with_capacity(total as usize);
         out.extend_from_slice(b"glTF");
         out.extend_from_slice(&2u32.to_le_bytes());
@@ -394,7 +511,8 @@ pub fn write_gltf_take_with(
         doc["buffers"] = json!([{ "byteLength": b.bin.len(), "uri": bin_name }]);
         let bin_path = path.with_file_name(&bin_name);
         std::fs::write(&bin_path, &b.bin).map_err(|e| io_error(&bin_path, e))?;
-        let text = serde_json::to_string_pretty(&doc).map_err(|e| format_error(path, e.to_string()))?;
+        let text =
+            serde_json::to_string_pretty(&doc).map_err(|e| format_error(path, e.to_string()))?;
         std::fs::write(path, text).map_err(|e| io_error(path, e))
     }
 }
@@ -414,6 +532,7 @@ fn encode_png(path: &Path, texture: &Texture) -> Result<Vec<u8>, MeshIoError> {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)] // tests may abort on unexpected failures
 mod tests {
     use super::*;
     use crate::weld::WeldOptions;
@@ -421,7 +540,12 @@ mod tests {
     /// Unwelded unit quad (6 render vertices, 4 source vertices) with UVs and a 2×2 texture.
     fn quad() -> AvatarMesh {
         let p = [Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, 0.0), Vec3::Y];
-        let uv = [Vec2::new(0.0, 1.0), Vec2::new(1.0, 1.0), Vec2::new(1.0, 0.0), Vec2::new(0.0, 0.0)];
+        let uv = [
+            Vec2::new(0.0, 1.0),
+            Vec2::new(1.0, 1.0),
+            Vec2::new(1.0, 0.0),
+            Vec2::new(0.0, 0.0),
+        ];
         let order = [0, 1, 2, 0, 2, 3];
         let mut a = AvatarMesh::from_render_data(
             order.iter().map(|&i| p[i]).collect(),
@@ -432,12 +556,22 @@ mod tests {
             &WeldOptions::default(),
         )
         .unwrap();
-        a.base_color = Some(Texture::new(2, 2, vec![[255, 0, 0], [0, 255, 0], [0, 0, 255], [9, 9, 9]]).unwrap());
+        a.base_color = Some(
+            Texture::new(2, 2, vec![[255, 0, 0], [0, 255, 0], [0, 0, 255], [9, 9, 9]]).unwrap(),
+        );
         a
     }
 
     fn frames(a: &AvatarMesh) -> Vec<Vec<Vec3>> {
-        (0..3).map(|k| a.source.positions.iter().map(|&p| p + Vec3::new(0.0, 0.0, 0.1 * k as f32)).collect()).collect()
+        (0..3)
+            .map(|k| {
+                a.source
+                    .positions
+                    .iter()
+                    .map(|&p| p + Vec3::new(0.0, 0.0, 0.1 * k as f32))
+                    .collect()
+            })
+            .collect()
     }
 
     fn check_reload(path: &Path, a: &AvatarMesh, f: &[Vec<Vec3>], interpolation: &str) {
@@ -456,8 +590,14 @@ mod tests {
         }
         let anim = doc.animations().next().unwrap();
         let channel = anim.channels().next().unwrap();
-        assert_eq!(channel.target().property(), ::gltf::animation::Property::MorphTargetWeights);
-        assert_eq!(format!("{:?}", channel.sampler().interpolation()).to_uppercase(), interpolation);
+        assert_eq!(
+            channel.target().property(),
+            ::gltf::animation::Property::MorphTargetWeights
+        );
+        assert_eq!(
+            format!("{:?}", channel.sampler().interpolation()).to_uppercase(),
+            interpolation
+        );
         let ar = channel.reader(|b| Some(&buffers[b.index()].0[..]));
         let times: Vec<f32> = ar.read_inputs().unwrap().collect();
         assert_eq!(times, vec![0.0, 0.04, 0.08]);
@@ -488,7 +628,9 @@ mod tests {
         let a = quad();
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("bad.gltf");
-        let err = write_gltf_take(&p, &a, &[vec![Vec3::ZERO; 3]], 25.0).unwrap_err().to_string();
+        let err = write_gltf_take(&p, &a, &[vec![Vec3::ZERO; 3]], 25.0)
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("frame 0") && err.contains("bad.gltf"), "{err}");
         assert!(write_gltf_take(&p, &a, &[], 25.0).is_err());
         assert!(write_gltf_take(&p, &a, &frames(&a), 0.0).is_err());
@@ -504,7 +646,10 @@ mod tests {
                 bin.extend_from_slice(&c.to_le_bytes());
             }
         }
-        let uri = format!("data:application/octet-stream;base64,{}", base64_encode(&bin));
+        let uri = format!(
+            "data:application/octet-stream;base64,{}",
+            base64_encode(&bin)
+        );
         let doc = json!({
             "asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}],
             "nodes": [{"children": [1], "translation": [0.0, 0.0, 5.0]}, {"mesh": 0, "scale": [2.0, 2.0, 2.0]}],
@@ -517,10 +662,19 @@ mod tests {
         let p = dir.path().join("tri.gltf");
         std::fs::write(&p, serde_json::to_string(&doc).unwrap()).unwrap();
         let a = load_gltf(&p, &LoadOptions::default()).unwrap();
-        assert_eq!(a.source.positions, vec![Vec3::new(0.0, 0.0, 5.0), Vec3::new(2.0, 0.0, 5.0), Vec3::new(0.0, 2.0, 5.0)]);
+        assert_eq!(
+            a.source.positions,
+            vec![
+                Vec3::new(0.0, 0.0, 5.0),
+                Vec3::new(2.0, 0.0, 5.0),
+                Vec3::new(0.0, 2.0, 5.0)
+            ]
+        );
         assert!((a.render_normals[0] - Vec3::Z).length() < 1e-6);
         std::fs::write(&p, "{ not json").unwrap();
-        let msg = load_gltf(&p, &LoadOptions::default()).unwrap_err().to_string();
+        let msg = load_gltf(&p, &LoadOptions::default())
+            .unwrap_err()
+            .to_string();
         assert!(msg.contains("tri.gltf"), "{msg}");
     }
 
@@ -528,7 +682,9 @@ mod tests {
         const A: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
         let mut s = String::new();
         for c in data.chunks(3) {
-            let n = (u32::from(c[0]) << 16) | (u32::from(*c.get(1).unwrap_or(&0)) << 8) | u32::from(*c.get(2).unwrap_or(&0));
+            let n = (u32::from(c[0]) << 16)
+                | (u32::from(*c.get(1).unwrap_or(&0)) << 8)
+                | u32::from(*c.get(2).unwrap_or(&0));
             for k in 0..4 {
                 if k <= c.len() {
                     s.push(A[(n >> (18 - 6 * k) & 63) as usize] as char);

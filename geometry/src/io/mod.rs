@@ -23,16 +23,25 @@ pub struct LoadOptions {
 
 impl Default for LoadOptions {
     fn default() -> Self {
-        LoadOptions { weld: WeldOptions::default(), load_texture: true }
+        LoadOptions {
+            weld: WeldOptions::default(),
+            load_texture: true,
+        }
     }
 }
 
 #[derive(Debug, thiserror::Error)]
 pub enum MeshIoError {
     #[error("{path}: {source}")]
-    Io { path: String, source: std::io::Error },
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
     #[error("{path}: OBJ could not be parsed: {source}")]
-    Obj { path: String, source: ::tobj::LoadError },
+    Obj {
+        path: String,
+        source: ::tobj::LoadError,
+    },
     #[error("{path}: glTF could not be read: {source}")]
     Gltf { path: String, source: ::gltf::Error },
     #[error("{path}: {what}")]
@@ -46,19 +55,30 @@ pub enum MeshIoError {
 }
 
 pub(crate) fn format_error(path: &Path, what: impl Into<String>) -> MeshIoError {
-    MeshIoError::Format { path: path.display().to_string(), what: what.into() }
+    MeshIoError::Format {
+        path: path.display().to_string(),
+        what: what.into(),
+    }
 }
 
 pub(crate) fn io_error(path: &Path, source: std::io::Error) -> MeshIoError {
-    MeshIoError::Io { path: path.display().to_string(), source }
+    MeshIoError::Io {
+        path: path.display().to_string(),
+        source,
+    }
 }
 
 /// Loads an OBJ, glTF or GLB avatar, chosen by file extension (case-insensitive).
 pub fn load_avatar(path: &Path, options: &LoadOptions) -> Result<AvatarMesh, MeshIoError> {
-    let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
     match ext.as_deref() {
         Some("obj") => load_obj(path, options),
         Some("gltf") | Some("glb") => load_gltf(path, options),
-        _ => Err(MeshIoError::UnknownExtension { path: path.display().to_string() }),
+        _ => Err(MeshIoError::UnknownExtension {
+            path: path.display().to_string(),
+        }),
     }
 }

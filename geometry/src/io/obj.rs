@@ -29,21 +29,36 @@ fn scan_positions(text: &str, path: &Path) -> Result<Vec<Vec3>, MeshIoError> {
         if words.next() != Some("v") {
             continue;
         }
-        let values: Vec<f32> = words.map(str::parse::<f32>).collect::<Result<_, _>>().map_err(|e| {
-            format_error(path, format!("line {}: vertex position is not a number ({e})", line_no + 1))
-        })?;
+        let values: Vec<f32> = words
+            .map(str::parse::<f32>)
+            .collect::<Result<_, _>>()
+            .map_err(|e| {
+                format_error(
+                    path,
+                    format!(
+                        "line {}: vertex position is not a number ({e})",
+                        line_no + 1
+                    ),
+                )
+            })?;
         let p = match values.len() {
             3 | 6 => Vec3::new(values[0], values[1], values[2]),
             4 if values[3] != 0.0 => Vec3::new(values[0], values[1], values[2]) / values[3],
             n => {
                 return Err(format_error(
                     path,
-                    format!("line {}: vertex has {n} numbers, expected x y z [w] or x y z r g b", line_no + 1),
+                    format!(
+                        "line {}: vertex has {n} numbers, expected x y z [w] or x y z r g b",
+                        line_no + 1
+                    ),
                 ))
             }
         };
         if !p.is_finite() {
-            return Err(format_error(path, format!("line {}: vertex position {p} is not finite", line_no + 1)));
+            return Err(format_error(
+                path,
+                format!("line {}: vertex position {p} is not finite", line_no + 1),
+            ));
         }
         out.push(p);
     }
@@ -60,9 +75,17 @@ fn bits(p: Vec3) -> [u32; 3] {
 pub fn load_obj(path: &Path, options: &LoadOptions) -> Result<AvatarMesh, MeshIoError> {
     let text = std::fs::read_to_string(path).map_err(|e| io_error(path, e))?;
     let file_positions = scan_positions(&text, path)?;
-    let tobj_options = tobj::LoadOptions { triangulate: true, ignore_points: true, ignore_lines: true, ..Default::default() };
-    let (models, materials) = tobj::load_obj(path, &tobj_options)
-        .map_err(|source| MeshIoError::Obj { path: path.display().to_string(), source })?;
+    let tobj_options = tobj::LoadOptions {
+        triangulate: true,
+        ignore_points: true,
+        ignore_lines: true,
+        ..Default::default()
+    };
+    let (models, materials) =
+        tobj::load_obj(path, &tobj_options).map_err(|source| MeshIoError::Obj {
+            path: path.display().to_string(),
+            source,
+        })?;
 
     let mut file_index_of: HashMap<[u32; 3], u32> = HashMap::with_capacity(file_positions.len());
     for (i, p) in file_positions.iter().enumerate() {
@@ -86,11 +109,21 @@ pub fn load_obj(path: &Path, options: &LoadOptions) -> Result<AvatarMesh, MeshIo
         let m = &model.mesh;
         let corner_count = m.indices.len();
         if corner_count % 3 != 0 {
-            return Err(format_error(path, format!("object '{}' has {corner_count} corners after triangulation", model.name)));
+            return Err(format_error(
+                path,
+                format!(
+                    "object '{}' has {corner_count} corners after triangulation",
+                    model.name
+                ),
+            ));
         }
         let vec3_at = |data: &[f32], i: u32| -> Option<Vec3> {
             let i = i as usize * 3;
-            Some(Vec3::new(*data.get(i)?, *data.get(i + 1)?, *data.get(i + 2)?))
+            Some(Vec3::new(
+                *data.get(i)?,
+                *data.get(i + 1)?,
+                *data.get(i + 2)?,
+            ))
         };
         let mut render_tri = [0u32; 3];
         let mut source_tri = [0u32; 3];
@@ -102,10 +135,20 @@ pub fn load_obj(path: &Path, options: &LoadOptions) -> Result<AvatarMesh, MeshIo
             let r = match corner_ids.get(&key) {
                 Some(&r) => r,
                 None => {
-                    let p = vec3_at(&m.positions, vi)
-                        .ok_or_else(|| format_error(path, format!("object '{}': corner {c} has no position", model.name)))?;
+                    let p = vec3_at(&m.positions, vi).ok_or_else(|| {
+                        format_error(
+                            path,
+                            format!("object '{}': corner {c} has no position", model.name),
+                        )
+                    })?;
                     let file_index = *file_index_of.get(&bits(p)).ok_or_else(|| {
-                        format_error(path, format!("object '{}': position {p} not found among the v lines", model.name))
+                        format_error(
+                            path,
+                            format!(
+                                "object '{}': position {p} not found among the v lines",
+                                model.name
+                            ),
+                        )
                     })?;
                     let r = render_positions.len() as u32;
                     render_positions.push(p);
@@ -119,7 +162,11 @@ pub fn load_obj(path: &Path, options: &LoadOptions) -> Result<AvatarMesh, MeshIo
                         render_uvs.push(uv);
                     }
                     if has_normals {
-                        render_normals.push(vec3_at(&m.normals, ni).unwrap_or(Vec3::ZERO).normalize_or_zero());
+                        render_normals.push(
+                            vec3_at(&m.normals, ni)
+                                .unwrap_or(Vec3::ZERO)
+                                .normalize_or_zero(),
+                        );
                     }
                     if has_colors {
                         colors.push(vec3_at(&m.vertex_color, vi).unwrap_or(Vec3::ONE).to_array());
@@ -147,7 +194,10 @@ pub fn load_obj(path: &Path, options: &LoadOptions) -> Result<AvatarMesh, MeshIo
         render_triangles,
         render_to_source,
     )
-    .map_err(|source| MeshIoError::Mesh { path: path.display().to_string(), source })?;
+    .map_err(|source| MeshIoError::Mesh {
+        path: path.display().to_string(),
+        source,
+    })?;
 
     if options.load_texture {
         match materials {
@@ -157,7 +207,10 @@ pub fn load_obj(path: &Path, options: &LoadOptions) -> Result<AvatarMesh, MeshIo
                     avatar.base_color = Some(Texture::load(&dir.join(name))?);
                 }
             }
-            Err(e) => log::info!("{}: no usable material library ({e}); rendering without texture", path.display()),
+            Err(e) => log::info!(
+                "{}: no usable material library ({e}); rendering without texture",
+                path.display()
+            ),
         }
     }
     log::debug!(
@@ -178,7 +231,11 @@ pub fn write_obj(path: &Path, positions: &[Vec3], mesh: &AvatarMesh) -> Result<(
     if positions.len() != mesh.source.vertex_count() {
         return Err(format_error(
             path,
-            format!("cannot write {} positions for a mesh of {} source vertices", positions.len(), mesh.source.vertex_count()),
+            format!(
+                "cannot write {} positions for a mesh of {} source vertices",
+                positions.len(),
+                mesh.source.vertex_count()
+            ),
         ));
     }
     let has_uv = !mesh.render_uvs.is_empty();
@@ -208,6 +265,7 @@ pub fn write_obj(path: &Path, positions: &[Vec3], mesh: &AvatarMesh) -> Result<(
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)] // tests may abort on unexpected failures
 mod tests {
     use super::*;
 
@@ -244,7 +302,12 @@ mod tests {
         let p = write_temp(dir.path(), "q.obj", "v 0 0 0\nv 2 0 0\nv 2 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nf 1/1 2/2 3/3 4/4\n");
         let a = load_obj(&p, &LoadOptions::default()).unwrap();
         assert_eq!(a.source.triangles.len(), 2);
-        let moved: Vec<Vec3> = a.source.positions.iter().map(|&q| q * 0.5 + Vec3::Z).collect();
+        let moved: Vec<Vec3> = a
+            .source
+            .positions
+            .iter()
+            .map(|&q| q * 0.5 + Vec3::Z)
+            .collect();
         let out = dir.path().join("out.obj");
         write_obj(&out, &moved, &a).unwrap();
         let b = load_obj(&out, &LoadOptions::default()).unwrap();
@@ -260,12 +323,18 @@ mod tests {
     fn bad_files_name_the_file_and_problem() {
         let dir = tempfile::tempdir().unwrap();
         let p = write_temp(dir.path(), "bad.obj", "v 0 0 zero\nf 1 1 1\n");
-        let msg = load_obj(&p, &LoadOptions::default()).unwrap_err().to_string();
+        let msg = load_obj(&p, &LoadOptions::default())
+            .unwrap_err()
+            .to_string();
         assert!(msg.contains("bad.obj") && msg.contains("line 1"), "{msg}");
         let p = write_temp(dir.path(), "oob.obj", "v 0 0 0\nv 1 0 0\nf 1 2 7\n");
-        let msg = load_obj(&p, &LoadOptions::default()).unwrap_err().to_string();
+        let msg = load_obj(&p, &LoadOptions::default())
+            .unwrap_err()
+            .to_string();
         assert!(msg.contains("oob.obj"), "{msg}");
-        let missing = load_obj(&dir.path().join("none.obj"), &LoadOptions::default()).unwrap_err().to_string();
+        let missing = load_obj(&dir.path().join("none.obj"), &LoadOptions::default())
+            .unwrap_err()
+            .to_string();
         assert!(missing.contains("none.obj"), "{missing}");
     }
 }
