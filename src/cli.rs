@@ -38,6 +38,10 @@ pub enum Command {
     Devices,
     /// Time the hot paths and compare them with a reference.
     Bench(BenchArgs),
+    /// Bake an avatar's rig (controllers, weights, smoothing neighbours) into a rig file.
+    Bake(BakeArgs),
+    /// Render an avatar's source image: colour and depth side by side, controllers as dots.
+    Snapshot(SnapshotArgs),
 }
 
 /// Which backend to open and how.
@@ -145,10 +149,56 @@ pub struct ImportFramesArgs {
 
 #[derive(Debug, Args)]
 pub struct BenchArgs {
-    /// What to time: `decode`.
+    /// What to time: `decode`, or `retarget` (per-frame retarget time on 10 k / 100 k-vertex synthetic
+    /// rigs and the oracle error table on the canonical face).
     #[arg(default_value = "decode")]
     pub what: String,
     /// Iterations per measurement.
     #[arg(long, default_value_t = 50)]
     pub iterations: u32,
+}
+
+#[derive(Debug, Args)]
+pub struct BakeArgs {
+    /// The avatar mesh (.obj, .gltf or .glb).
+    #[arg(long)]
+    pub avatar: PathBuf,
+    /// Controller file (docs/controllers.md); default: the identity map on the MediaPipe canonical face.
+    #[arg(long)]
+    pub controllers: Option<PathBuf>,
+    /// Distance the controller weights are built on.
+    #[arg(long, default_value = "geodesic", value_parser = ["geodesic", "euclidean"])]
+    pub metric: String,
+    /// Render size of the source image (square).
+    #[arg(long, default_value_t = 256)]
+    pub size: u32,
+    /// The rig file to write (JSON); with --emit-controllers, the controller file to write.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Rig cache directory (default: $VFAD_RIG_CACHE_DIR, $XDG_CACHE_HOME/vfad/rigs or ~/.cache/vfad/rigs).
+    #[arg(long)]
+    pub cache_dir: Option<PathBuf>,
+    /// Bake even when the cache holds this rig, and do not store it there.
+    #[arg(long)]
+    pub no_cache: bool,
+    /// Instead of baking, sample COUNT controllers (farthest-point over the camera-facing vertices) and
+    /// write them as a controller file to --out.
+    #[arg(long, value_name = "COUNT", conflicts_with = "controllers")]
+    pub emit_controllers: Option<usize>,
+}
+
+#[derive(Debug, Args)]
+pub struct SnapshotArgs {
+    /// The avatar mesh (.obj, .gltf or .glb).
+    #[arg(long)]
+    pub avatar: PathBuf,
+    /// Controller file to draw; default: the identity map on the canonical face, else none.
+    #[arg(long)]
+    pub controllers: Option<PathBuf>,
+    /// The PNG to write (2·size × size).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Render size of each half (square).
+    #[arg(long, default_value_t = 512)]
+    pub size: u32,
 }

@@ -4,11 +4,14 @@
 //! The binary's commands live in [`commands`]; the stages they run are the other modules, and
 //! [`pipeline`] is the only place that owns threads.
 
+pub mod avatar;
 pub mod capture_facts;
 pub mod cli;
 pub mod color;
 pub mod commands;
 pub mod depth_stats;
+pub mod frames;
 pub mod pipeline;
 pub mod registry;
+pub mod retarget;
 pub mod viz;

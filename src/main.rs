@@ -34,6 +34,8 @@ fn main() -> ExitCode {
         Some(Command::ImportFrames(args)) => commands::import_frames::import_frames(args).map(|()| false),
         Some(Command::Devices) => commands::devices().map(|()| false),
         Some(Command::Bench(args)) => commands::bench::bench(args).map(|()| false),
+        Some(Command::Bake(args)) => commands::bake::bake(args).map(|()| false),
+        Some(Command::Snapshot(args)) => commands::snapshot::snapshot(args).map(|()| false),
     };
     match result {
         Ok(false) => ExitCode::from(EXIT_OK),

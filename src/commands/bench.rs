@@ -57,7 +57,8 @@ fn time_ms(iterations: u32, mut f: impl FnMut()) -> (f64, f64) {
 pub fn bench(args: &BenchArgs) -> anyhow::Result<()> {
     match args.what.as_str() {
         "decode" => bench_decode(args.iterations.max(1)),
-        other => bail!("unknown benchmark `{other}`: expected `decode`"),
+        "retarget" => super::bench_retarget::bench_retarget(args.iterations.max(1)),
+        other => bail!("unknown benchmark `{other}`: expected `decode` or `retarget`"),
     }
 }
 

@@ -1,11 +1,14 @@
 //! One module per `vfad` command. Each returns `anyhow::Result`; exit codes are chosen in `main.rs`.
 
+pub mod bake;
 pub mod bench;
+pub mod bench_retarget;
 pub mod export_frames;
 pub mod import_frames;
 pub mod inspect;
 pub mod record;
 pub mod run;
+pub mod snapshot;
 
 use std::path::Path;
 

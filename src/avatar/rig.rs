@@ -1,0 +1,113 @@
+//! The baked rig: everything the retarget needs about one avatar, computed once and cached.
+
+use glam::Vec3;
+use serde::{Deserialize, Serialize};
+use vfa_geometry::camera::Camera;
+
+/// Bump when the layout or meaning of a [`Rig`] changes; cached rigs of another version are re-baked.
+pub const RIG_FORMAT_VERSION: u32 = 1;
+
+/// Which distance controller weights are built on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum WeightMetric {
+    /// Heat-method geodesic distance on the source mesh (the paper's choice).
+    Geodesic,
+    /// Straight-line distance (the ablation that shows the wave-lip artefact).
+    Euclidean,
+}
+
+/// Parameters of a bake; part of the cache key.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RigParams {
+    /// Controllers per vertex (paper: 10).
+    pub controllers_per_vertex: usize,
+    pub metric: WeightMetric,
+    /// Weight regulariser ε in units of the mean edge length h: w = 1/(d² + (ε·h)²).
+    pub epsilon_in_edge_lengths: f32,
+    /// Heat-method time step factor m in t = m·h².
+    pub heat_time_factor: f64,
+    /// Smoothing neighbours per vertex and passes (paper: 5 passes, λ = 0.6).
+    pub smoothing_neighbours: usize,
+    pub smoothing_passes: u32,
+    pub smoothing_lambda: f32,
+    /// Render size of the source image (the model's resolution).
+    pub render_size: u32,
+}
+
+impl Default for RigParams {
+    fn default() -> Self {
+        RigParams {
+            controllers_per_vertex: 10,
+            metric: WeightMetric::Geodesic,
+            epsilon_in_edge_lengths: 0.5,
+            heat_time_factor: 5.0,
+            smoothing_neighbours: 10,
+            smoothing_passes: 5,
+            smoothing_lambda: 0.6,
+            render_size: 256,
+        }
+    }
+}
+
+/// One controller: a landmark on the avatar bound to a source vertex.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Controller {
+    /// Landmark id (MediaPipe face mesh index, 0..478).
+    pub landmark: u32,
+    /// The source-mesh vertex it is bound to.
+    pub vertex: u32,
+    /// Rest position in the avatar's frame and units.
+    pub rest_position: Vec3,
+    /// Where the controller appears in the source render, pixels (x right, y down, centres at +0.5).
+    pub source_pixel: [f32; 2],
+}
+
+/// The source render's depth range used to (de)normalise depth: view depth = near + (1 − d)/2·(far − near).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct DepthRange {
+    pub near: f32,
+    pub far: f32,
+}
+
+impl DepthRange {
+    /// Normalised depth d ∈ [−1, 1] (d = +1 at `near`) → view depth.
+    pub fn view_from_normalized(&self, d: f32) -> f32 {
+        self.near + (1.0 - d) * 0.5 * (self.far - self.near)
+    }
+
+    /// View depth → normalised depth.
+    pub fn normalized_from_view(&self, view: f32) -> f32 {
+        1.0 - 2.0 * (view - self.near) / (self.far - self.near)
+    }
+}
+
+/// Per-vertex controller weights, flat: vertex v's k entries are at `v*k .. v*k + k`. Unused slots (a
+/// vertex that sees fewer than k controllers) have index `u32::MAX` and weight 0. Weights of a vertex
+/// sum to 1.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct VertexWeights {
+    pub k: usize,
+    pub controller: Vec<u32>,
+    pub weight: Vec<f32>,
+}
+
+/// A baked avatar rig.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Rig {
+    pub format_version: u32,
+    /// Hex hash of the source mesh and the params: the cache key.
+    pub key: String,
+    pub params: RigParams,
+    pub vertex_count: usize,
+    pub rest_positions: Vec<Vec3>,
+    pub controllers: Vec<Controller>,
+    pub weights: VertexWeights,
+    /// Smoothing neighbours, same flat layout as `weights` (indices are vertices).
+    pub smoothing: VertexWeights,
+    /// Vertices that no controller reaches geodesically (other components) and how they were weighted.
+    pub fallback_vertices: Vec<u32>,
+    /// The render camera P (and view) the source image was made with.
+    pub camera: Camera,
+    pub depth_range: DepthRange,
+}

@@ -1,0 +1,8 @@
+//! The typed values handed from one stage to the next (DESIGN.md, "the one picture"). Each stage takes
+//! one of these and returns the next; no stage reaches back into another.
+
+mod animated;
+mod mesh;
+
+pub use animated::AnimatedFrame;
+pub use mesh::{MeshFrame, MeshQuality};

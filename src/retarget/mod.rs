@@ -1,0 +1,22 @@
+//! Mesh retarget (paper §3.2, network.md §2.3): from an animated frame's backward flow Φ and predicted
+//! depth to a deformed avatar mesh. Controllers are tracked through Φ (`flow`), lifted to 3-D with the
+//! predicted depth through P⁻¹ (`lift`), screened (`tracking`), filtered over time (`filter`), optionally
+//! split into a global rigid head motion and a local residual (`rigid`), and blended per vertex with the
+//! rig's geodesic weights, then smoothed (`blend`). [`Retargeter`] runs it per frame; `oracle` is the
+//! proof: known deformations rendered, their true flow fed back, the error measured.
+
+pub mod blend;
+pub mod config;
+pub mod filter;
+pub mod flow;
+pub mod lift;
+pub mod oracle;
+pub mod retargeter;
+pub mod rigid;
+pub mod synthetic;
+pub mod tracking;
+
+pub use config::{ConfigProblem, FlowInversionConfig, JumpConfig, OneEuroConfig, RetargetConfig};
+pub use retargeter::Retargeter;
+pub use rigid::RigidMotion;
+pub use tracking::ControllerStatus;

@@ -1,0 +1,121 @@
+//! The retarget oracle on real avatars: known deformations rendered, their true flow and depth fed to the
+//! retarget, per-vertex error measured (src/retarget/oracle.rs explains the harness).
+
+mod common;
+
+use vfa_geometry::io::{load_avatar, LoadOptions};
+use vfa_geometry::AvatarMesh;
+use vfad::avatar::sampling::sample_front_controllers;
+use vfad::avatar::{bake_rig, ControllerBinding, ControllerSet, Rig, RigParams, WeightMetric};
+use vfad::retarget::oracle::{
+    cut_mouth, mean_downward, run_case, share_edge, Deformation, FaceLayout, CANONICAL_LOWER_INNER_LIP, CANONICAL_UPPER_INNER_LIP,
+};
+use vfad::retarget::RetargetConfig;
+
+const CANONICAL: &str = "avatars/mediapipe-canonical-face/canonical_face_model.obj";
+/// MediaPipe outer-lip landmarks (upper 61 … 291, lower 146 … 375), always controllers in VFA.
+const OUTER_LIPS: [u32; 20] = [61, 185, 40, 39, 37, 0, 267, 269, 270, 409, 291, 146, 91, 181, 84, 17, 314, 405, 321, 375];
+const SUZANNE: &str = "avatars/suzanne/glTF/Suzanne.gltf";
+
+fn load(relative: &str) -> Option<AvatarMesh> {
+    let path = common::shared_data(relative)?;
+    Some(load_avatar(&path, &LoadOptions { load_texture: false, ..LoadOptions::default() }).unwrap())
+}
+
+fn bake(avatar: &AvatarMesh, set: &ControllerSet, metric: WeightMetric) -> Rig {
+    bake_rig(avatar, set, &RigParams { metric, ..RigParams::default() }, &|_, _| {}).unwrap()
+}
+
+/// Prints and checks the error table of the three standard deformations.
+fn check_table(name: &str, avatar: &AvatarMesh, set: &ControllerSet, layout: &FaceLayout) {
+    for metric in [WeightMetric::Geodesic, WeightMetric::Euclidean] {
+        let rig = bake(avatar, set, metric);
+        for d in Deformation::STANDARD {
+            let case = run_case(avatar, &rig, layout, d, &RetargetConfig::default()).unwrap();
+            let e = case.error;
+            println!(
+                "{name:<10} {metric:<9?} {:<9} mean {:.4} max {:.4} magnitude {:.4} relative {:5.1} % ({} vertices, {} of {} controllers untracked)",
+                d.name(),
+                e.mean_error,
+                e.max_error,
+                e.mean_magnitude,
+                100.0 * e.relative,
+                e.measured_vertices,
+                case.mesh.quality.untracked_controllers,
+                case.mesh.quality.total_controllers
+            );
+            assert!(!case.mesh.quality.face_lost);
+            assert!(e.measured_vertices > avatar.source.vertex_count() / 4);
+            // Measured (rig defaults: k = 10, ε = 0.5 h, 5 smoothing passes, λ = 0.6): head turn ≤ 2 %
+            // (canonical) — the brief's 10 % goal; jaw open 12–30 % and smile 15–36 % miss it, mostly through
+            // the smoothing passes and the weights' own averaging (0 passes halves the error). These bounds
+            // are regression guards at about 1.3× the measured values, not the goal.
+            let bound = match d {
+                Deformation::HeadTurn { .. } => 0.10,
+                Deformation::JawOpen { .. } => 0.40,
+                // Suzanne's smile is small and local (mean magnitude 0.005 over 1.5 k vertices): 36 %.
+                Deformation::Smile { .. } => 0.45,
+            };
+            assert!(e.relative < bound, "{name} {metric:?} {}: relative error {:.3} ≥ {bound}", d.name(), e.relative);
+        }
+    }
+}
+
+#[test]
+fn oracle_canonical_face_shared_data() {
+    let Some(avatar) = load(CANONICAL) else { return };
+    let layout = FaceLayout::canonical_face(&avatar.source.positions).unwrap();
+    let set = ControllerSet::identity(avatar.source.vertex_count());
+    check_table("canonical", &avatar, &set, &layout);
+}
+
+#[test]
+fn oracle_suzanne_shared_data() {
+    let Some(avatar) = load(SUZANNE) else { return };
+    let layout = FaceLayout::from_mesh(&avatar.source.positions);
+    let set = sample_front_controllers(&avatar, 150, 256, "oracle test: farthest-point front sample").unwrap();
+    check_table("suzanne", &avatar, &set, &layout);
+}
+
+#[test]
+fn wave_lip_euclidean_not_geodesic_shared_data() {
+    let Some(avatar) = load(CANONICAL) else { return };
+    assert!(share_edge(&avatar.source, 13, 14));
+    let cut = cut_mouth(&avatar).unwrap();
+    assert!(!share_edge(&cut.source, 13, 14), "the mouth cut must separate landmarks 13 and 14");
+    let layout = FaceLayout::canonical_face(&cut.source.positions).unwrap();
+    // Sparse controllers, as VFA's (MediaPipe landmarks ≥ 10 px apart plus all outer-lip landmarks): with
+    // every vertex a controller the inner lips are their own controllers and no weights can move them.
+    let sampled = sample_front_controllers(&cut, 150, 256, "wave-lip test").unwrap();
+    let mut vertices: Vec<u32> = sampled.controllers.iter().map(|b| b.vertex).collect();
+    for v in OUTER_LIPS {
+        if !vertices.contains(&v) {
+            vertices.push(v);
+        }
+    }
+    let bindings = vertices.iter().map(|&v| ControllerBinding { landmark: v, vertex: v }).collect();
+    let set = ControllerSet::new(cut.source.vertex_count(), "wave-lip test", bindings);
+    let upper: Vec<u32> = CANONICAL_UPPER_INNER_LIP[1..10].to_vec();
+    let lower: Vec<u32> = CANONICAL_LOWER_INNER_LIP[1..10].to_vec();
+    let rest = &cut.source.positions;
+    let mut ratios = Vec::new();
+    println!("wave lip (canonical face, mouth cut, jaw open 0.2 rad): mean downward motion of the inner lips");
+    for metric in [WeightMetric::Geodesic, WeightMetric::Euclidean] {
+        let rig = bake(&cut, &set, metric);
+        let case = run_case(&cut, &rig, &layout, Deformation::JawOpen { angle_rad: 0.2 }, &RetargetConfig::default()).unwrap();
+        let (true_up, true_low) = (mean_downward(rest, &case.truth, &upper), mean_downward(rest, &case.truth, &lower));
+        let (up, low) = (mean_downward(rest, &case.mesh.positions, &upper), mean_downward(rest, &case.mesh.positions, &lower));
+        let ratio = up / true_low;
+        println!(
+            "  {metric:<9?} upper {up:.4} lower {low:.4} (truth upper {true_up:.4} lower {true_low:.4}) upper/lower-truth {:5.1} %, mesh error {:.1} %",
+            100.0 * ratio,
+            100.0 * case.error.relative
+        );
+        ratios.push(ratio);
+    }
+    // Measured: Euclidean 34 %, geodesic 17 % (truth 2 %). The Euclidean artefact is there (> 30 %); the
+    // geodesic rig halves it but misses the < 10 % goal (tracking error at the lip edge beside the opening
+    // and the smoothing passes; see the report). Guard: Euclidean > 30 % and geodesic < 0.6 × Euclidean.
+    assert!(ratios[1] > 0.30, "euclidean: upper lip follows the lower lip by only {:.1} %", 100.0 * ratios[1]);
+    assert!(ratios[0] < 0.6 * ratios[1], "geodesic {:.1} % is not well below euclidean {:.1} %", 100.0 * ratios[0], 100.0 * ratios[1]);
+}
