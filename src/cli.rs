@@ -149,8 +149,9 @@ pub struct ImportFramesArgs {
 
 #[derive(Debug, Args)]
 pub struct BenchArgs {
-    /// What to time: `decode`, or `retarget` (per-frame retarget time on 10 k / 100 k-vertex synthetic
-    /// rigs and the oracle error table on the canonical face).
+    /// What to time: `decode`, `retarget` (per-frame retarget time on 10 k / 100 k-vertex synthetic
+    /// rigs and the oracle error table on the canonical face), or `bake` (468 controllers on 10 k /
+    /// 100 k-vertex meshes beside potpourri3d).
     #[arg(default_value = "decode")]
     pub what: String,
     /// Iterations per measurement.

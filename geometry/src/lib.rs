@@ -5,6 +5,7 @@ pub mod camera;
 pub mod io;
 pub mod mesh;
 pub mod render;
+pub mod shapes;
 pub mod texture;
 pub mod topology;
 pub mod weld;

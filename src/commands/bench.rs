@@ -58,7 +58,8 @@ pub fn bench(args: &BenchArgs) -> anyhow::Result<()> {
     match args.what.as_str() {
         "decode" => bench_decode(args.iterations.max(1)),
         "retarget" => super::bench_retarget::bench_retarget(args.iterations.max(1)),
-        other => bail!("unknown benchmark `{other}`: expected `decode` or `retarget`"),
+        "bake" => super::bench_bake::bench_bake(),
+        other => bail!("unknown benchmark `{other}`: expected `decode`, `retarget` or `bake`"),
     }
 }
 
@@ -72,6 +73,7 @@ fn bench_decode(iterations: u32) -> anyhow::Result<()> {
         let _ = decoder.decode_into(&mjpeg, &mut out);
     });
     println!("mjpeg 1280x720 → rgb ({what}): median {median:.2} ms, best {best:.2} ms ({:.0} fps single-threaded)", 1e3 / median);
+    pillow_reference(&mjpeg.data, iterations, median)?;
     for format in [PixelFormat::Nv12, PixelFormat::Yuy2] {
         let len = format.expected_len(1280, 720).unwrap_or(0);
         let data: Vec<u8> = (0..len).map(|i| (i % 251) as u8).collect();
@@ -82,5 +84,29 @@ fn bench_decode(iterations: u32) -> anyhow::Result<()> {
         println!("{} 1280x720 → rgb: median {median:.2} ms, best {best:.2} ms", format.name());
     }
     println!("(comparison with the jpeg-decoder crate on the same frame: `cargo bench --bench decode`)");
+    Ok(())
+}
+
+/// Decodes the same frame with Pillow (libjpeg-turbo) through `benches/pillow_jpeg.py`, using the Python
+/// named by `VFAD_BENCH_PYTHON` (default `python3`), and prints the ratio; skipped with a notice when
+/// Pillow is not installed.
+fn pillow_reference(jpeg: &[u8], iterations: u32, ours_ms: f64) -> anyhow::Result<()> {
+    let dir = tempfile::tempdir()?;
+    let frame = dir.path().join("frame.jpg");
+    std::fs::write(&frame, jpeg)?;
+    let python = std::env::var("VFAD_BENCH_PYTHON").unwrap_or_else(|_| "python3".to_string());
+    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/pillow_jpeg.py");
+    let output = std::process::Command::new(&python).arg(&script).arg(&frame).arg(iterations.to_string()).output();
+    match output {
+        Ok(output) if output.status.success() => {
+            let line = String::from_utf8_lossy(&output.stdout).trim().to_string();
+            let median = line.split("median ").nth(1).and_then(|r| r.split(' ').next()).and_then(|v| v.parse::<f64>().ok());
+            println!("reference {line}");
+            if let Some(pillow_ms) = median {
+                println!("ratio pillow/vfad = {:.2}x (above 1: vfad is faster)", pillow_ms / ours_ms);
+            }
+        }
+        _ => println!("reference skipped: {python} has no Pillow (`{python} -m pip install pillow`, or set VFAD_BENCH_PYTHON)"),
+    }
     Ok(())
 }
