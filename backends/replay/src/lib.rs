@@ -6,6 +6,7 @@
 
 mod backend;
 mod config;
+mod file_bytes;
 pub mod mcap;
 pub mod mkv;
 mod pacing;

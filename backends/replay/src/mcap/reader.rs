@@ -15,12 +15,13 @@ use vfa_backend::{BackendError, Calibration, Capture, DeviceInfo, ErrorKind, Ima
 
 use super::records::{read_summary, span_in, RecordCursor};
 use super::schema::{self, ChannelSpec};
+use crate::file_bytes::RecordingBytes;
 use crate::source::RecordingReader;
 
 /// A vfad MCAP recording opened for reading.
 pub struct McapReader {
     name: String,
-    bytes: Vec<u8>,
+    bytes: RecordingBytes,
     info: DeviceInfo,
     calibration: Calibration,
     capture_count: Option<u64>,
@@ -32,12 +33,15 @@ pub struct McapReader {
 
 impl McapReader {
     pub fn open(path: &Path) -> Result<McapReader, BackendError> {
-        let bytes = std::fs::read(path).map_err(|e| BackendError::io(format!("{}: cannot read", path.display()), e))?;
-        McapReader::from_bytes(&path.display().to_string(), bytes)
+        McapReader::from_recording_bytes(&path.display().to_string(), RecordingBytes::map(path)?)
     }
 
     /// Opens a recording held in memory; `name` stands for the file in messages.
     pub fn from_bytes(name: &str, bytes: Vec<u8>) -> Result<McapReader, BackendError> {
+        McapReader::from_recording_bytes(name, bytes.into())
+    }
+
+    fn from_recording_bytes(name: &str, bytes: RecordingBytes) -> Result<McapReader, BackendError> {
         if !bytes.starts_with(MAGIC) {
             if !bytes.is_empty() && bytes.len() < MAGIC.len() && MAGIC.starts_with(&bytes) {
                 return Err(BackendError::bad_data(format!(

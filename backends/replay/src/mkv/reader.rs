@@ -16,12 +16,13 @@ use super::ebml::Element;
 use super::group::{Group, Grouper, Pulled, TimedBlock};
 use super::k4a::{self, K4aLayout, Role};
 use super::segment::read_layout;
+use crate::file_bytes::RecordingBytes;
 use crate::source::RecordingReader;
 
 /// A k4arecorder recording opened for reading.
 pub struct MkvReader {
     name: String,
-    bytes: Vec<u8>,
+    bytes: RecordingBytes,
     clusters: Vec<Element>,
     k4a: K4aLayout,
     info: DeviceInfo,
@@ -42,8 +43,7 @@ impl std::fmt::Debug for MkvReader {
 impl MkvReader {
     /// Opens a recording file. Errors name the file; a file that is not Matroska at all has kind `NotMine`.
     pub fn open(path: &Path) -> Result<MkvReader, BackendError> {
-        let bytes = std::fs::read(path)
-            .map_err(|e| BackendError::io(format!("cannot read {}", path.display()), e))?;
+        let bytes = RecordingBytes::map(path)?;
         let name = path.file_name().map_or_else(
             || path.display().to_string(),
             |n| n.to_string_lossy().into_owned(),
@@ -53,10 +53,10 @@ impl MkvReader {
 
     /// Reads a recording from memory; `name` is what [`DeviceInfo::name`] reports and errors start with.
     pub fn from_bytes(name: &str, bytes: Vec<u8>) -> Result<MkvReader, BackendError> {
-        MkvReader::parse(name, bytes).map_err(|e| e.context(name))
+        MkvReader::parse(name, bytes.into()).map_err(|e| e.context(name))
     }
 
-    fn parse(name: &str, bytes: Vec<u8>) -> Result<MkvReader, BackendError> {
+    fn parse(name: &str, bytes: RecordingBytes) -> Result<MkvReader, BackendError> {
         let layout = read_layout(&bytes)?;
         let k4a = k4a::interpret(&bytes, &layout)?;
         let info = k4a::device_info(name, &k4a, &layout);
