@@ -1,5 +1,5 @@
-//! Per-frame retarget time on synthetic rigs with 468 controllers (k = 10, 5 smoothing passes), 10 k and
-//! 100 k vertices, single-threaded.
+//! Per-frame retarget time on synthetic rigs with 468 controllers (k = 10, the rig default of 0 smoothing
+//! passes), 10 k and 100 k vertices, single-threaded.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use vfad::frames::MeshFrame;

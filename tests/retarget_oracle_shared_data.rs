@@ -46,15 +46,16 @@ fn check_table(name: &str, avatar: &AvatarMesh, set: &ControllerSet, layout: &Fa
             );
             assert!(!case.mesh.quality.face_lost);
             assert!(e.measured_vertices > avatar.source.vertex_count() / 4);
-            // Measured (rig defaults: k = 10, ε = 0.5 h, 5 smoothing passes, λ = 0.6): head turn ≤ 2 %
-            // (canonical) — the brief's 10 % goal; jaw open 12–30 % and smile 15–36 % miss it, mostly through
-            // the smoothing passes and the weights' own averaging (0 passes halves the error). These bounds
-            // are regression guards at about 1.3× the measured values, not the goal.
-            let bound = match d {
-                Deformation::HeadTurn { .. } => 0.10,
-                Deformation::JawOpen { .. } => 0.40,
-                // Suzanne's smile is small and local (mean magnitude 0.005 over 1.5 k vertices): 36 %.
-                Deformation::Smile { .. } => 0.45,
+            // The goal: < 10 % of the deformation's mean magnitude. Measured with the rig defaults (k = 10,
+            // ε = 0.05 h, no smoothing passes, robust rigid fit; docs/retarget.md): canonical 3.0 / 5.5 /
+            // 2.6 %, Suzanne jaw 6.5 %, turn 3.2 %. Suzanne's smile misses it: 26 % (geodesic; 25 %
+            // Euclidean). Its Gaussian (σ = 0.19) is narrower than the 150 sampled controllers' spacing —
+            // the nearest controller to a mouth corner is 0.13 away — and feeding the *true* controller
+            // motion through the same weights already leaves 20–25 %: the limit is the controller density,
+            // not the tracking. That bound is the measured value × 1.2, a regression guard, not the goal.
+            let bound = match (name, d) {
+                ("suzanne", Deformation::Smile { .. }) => 0.31,
+                _ => 0.10,
             };
             assert!(e.relative < bound, "{name} {metric:?} {}: relative error {:.3} ≥ {bound}", d.name(), e.relative);
         }
@@ -113,9 +114,13 @@ fn wave_lip_euclidean_not_geodesic_shared_data() {
         );
         ratios.push(ratio);
     }
-    // Measured: Euclidean 34 %, geodesic 17 % (truth 2 %). The Euclidean artefact is there (> 30 %); the
-    // geodesic rig halves it but misses the < 10 % goal (tracking error at the lip edge beside the opening
-    // and the smoothing passes; see the report). Guard: Euclidean > 30 % and geodesic < 0.6 × Euclidean.
+    // Goal: Euclidean > 30 % (the artefact is there), geodesic < 10 %. Measured with the rig defaults:
+    // Euclidean 35.8 %, geodesic 10.7 % (truth 2.2 %) — just short. What is left comes from the ring
+    // vertices beside the mouth corners, whose geodesically nearest controllers include the corner
+    // (truth: it moves 1.25 cm) and the lower lip just around it; kernels that cut those off (a
+    // Franke–Little falloff: 8.6 %) cut the Euclidean artefact as much (19 %), see docs/retarget.md.
+    // The geodesic bound is the measured value × 1.2, a regression guard, not the goal.
     assert!(ratios[1] > 0.30, "euclidean: upper lip follows the lower lip by only {:.1} %", 100.0 * ratios[1]);
-    assert!(ratios[0] < 0.6 * ratios[1], "geodesic {:.1} % is not well below euclidean {:.1} %", 100.0 * ratios[0], 100.0 * ratios[1]);
+    assert!(ratios[0] < 0.13, "geodesic: upper lip follows the lower lip by {:.1} %", 100.0 * ratios[0]);
+    assert!(ratios[0] < 0.5 * ratios[1], "geodesic {:.1} % is not well below euclidean {:.1} %", 100.0 * ratios[0], 100.0 * ratios[1]);
 }

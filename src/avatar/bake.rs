@@ -65,6 +65,9 @@ pub fn check_params(params: &RigParams) -> Result<(), BakeError> {
     if !(params.epsilon_in_edge_lengths.is_finite() && params.epsilon_in_edge_lengths > 0.0) {
         return bad("epsilon_in_edge_lengths", params.epsilon_in_edge_lengths.to_string(), "finite and > 0");
     }
+    if !(params.smoothing_epsilon_in_edge_lengths.is_finite() && params.smoothing_epsilon_in_edge_lengths > 0.0) {
+        return bad("smoothing_epsilon_in_edge_lengths", params.smoothing_epsilon_in_edge_lengths.to_string(), "finite and > 0");
+    }
     if !(params.heat_time_factor.is_finite() && params.heat_time_factor > 0.0) {
         return bad("heat_time_factor", params.heat_time_factor.to_string(), "finite and > 0");
     }
@@ -154,7 +157,8 @@ pub fn bake_rig_with_report(
     if !fallback_vertices.is_empty() {
         log::info!("{} vertices on components no controller reaches use the rigid Euclidean fallback", fallback_vertices.len());
     }
-    let smoothing = smoothing_neighbours(&mesh.positions, &mesh.triangles, params.smoothing_neighbours, reg_sq);
+    let smoothing_reg_sq = regulariser_sq(params.smoothing_epsilon_in_edge_lengths, h);
+    let smoothing = smoothing_neighbours(&mesh.positions, &mesh.triangles, params.smoothing_neighbours, smoothing_reg_sq);
     let rig = Rig {
         format_version: RIG_FORMAT_VERSION,
         key: rig_key(mesh, controllers, params),
@@ -272,12 +276,15 @@ pub(crate) mod tests {
             let nearer = rig.controllers.iter().filter(|c| c.rest_position.distance(rig.rest_positions[v]) < far - 1e-5).count();
             assert!(nearer < k);
         }
-        // Smoothing: the vertex itself first, weights sum to 1, self weight well below 1.
+        // Smoothing: the vertex itself first, weights sum to 1. By hand with ε_s = 0.1 and h ≈ 1.14 (unit
+        // grid edges and √2 diagonals): self 1/(0.013) ≈ 77 against 4 at distance 1 (≈ 0.99 each), 2 at √2
+        // (≈ 0.50) and 3 at 2 (≈ 0.25): self ≈ 77/82.7 ≈ 0.93 — nearly the identity, like VFA's.
         let ks = rig.smoothing.k;
         let v = at(5, 5) as usize;
         assert_eq!(rig.smoothing.controller[v * ks], v as u32);
         let s: f32 = rig.smoothing.weight[v * ks..v * ks + ks].iter().sum();
-        assert!((s - 1.0).abs() < 1e-5 && rig.smoothing.weight[v * ks] < 0.6);
+        let own = rig.smoothing.weight[v * ks];
+        assert!((s - 1.0).abs() < 1e-5 && (own - 0.93).abs() < 0.02, "self weight {own}");
     }
 
     #[test]

@@ -5,7 +5,8 @@ use serde::{Deserialize, Serialize};
 use vfa_geometry::camera::Camera;
 
 /// Bump when the layout or meaning of a [`Rig`] changes; cached rigs of another version are re-baked.
-pub const RIG_FORMAT_VERSION: u32 = 1;
+/// 2: ε 0.5 → 0.05, separate smoothing ε (0.1), 0 smoothing passes by default.
+pub const RIG_FORMAT_VERSION: u32 = 2;
 
 /// Which distance controller weights are built on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -23,12 +24,22 @@ pub struct RigParams {
     /// Controllers per vertex (paper: 10).
     pub controllers_per_vertex: usize,
     pub metric: WeightMetric,
-    /// Weight regulariser ε in units of the mean edge length h: w = 1/(d² + (ε·h)²).
+    /// Weight regulariser ε in units of the mean edge length h: w = 1/(d² + (ε·h)²). Default 0.05: a
+    /// vertex that is a controller gets ≈ 99 % of its weight from itself (ε = 0.5 gave ≈ 40 % and
+    /// averaged every controller with its neighbours: canonical jaw open 12 % → 3 % error without
+    /// smoothing). On the canonical face (h ≈ 0.6 cm) 0.05·h ≈ √1e-3, VFA's raw regulariser.
     pub epsilon_in_edge_lengths: f32,
     /// Heat-method time step factor m in t = m·h².
     pub heat_time_factor: f64,
-    /// Smoothing neighbours per vertex and passes (paper: 5 passes, λ = 0.6).
+    /// Smoothing neighbours per vertex (paper: 10).
     pub smoothing_neighbours: usize,
+    /// Smoothing-weight regulariser in mean edge lengths: w = 1/(d² + (ε_s·h)²) over the neighbours.
+    /// Default 0.1 (the self weight ≈ 90 %, near VFA's effectively-identity smoothing).
+    pub smoothing_epsilon_in_edge_lengths: f32,
+    /// Smoothing passes and λ. **Default 0 passes, a deviation from the paper's 5** (λ stays 0.6): on
+    /// every oracle case the passes only add error (canonical jaw open 3.0 % → 7.8 % with 5), the weights
+    /// are already smooth, and each pass costs as much as the blend (100 k vertices: ≈ 0.8 ms a pass).
+    /// The neighbours are still baked, so `RetargetConfig::smoothing_passes` can turn them on.
     pub smoothing_passes: u32,
     pub smoothing_lambda: f32,
     /// Render size of the source image (the model's resolution).
@@ -40,10 +51,11 @@ impl Default for RigParams {
         RigParams {
             controllers_per_vertex: 10,
             metric: WeightMetric::Geodesic,
-            epsilon_in_edge_lengths: 0.5,
+            epsilon_in_edge_lengths: 0.05,
             heat_time_factor: 5.0,
             smoothing_neighbours: 10,
-            smoothing_passes: 5,
+            smoothing_epsilon_in_edge_lengths: 0.1,
+            smoothing_passes: 0,
             smoothing_lambda: 0.6,
             render_size: 256,
         }

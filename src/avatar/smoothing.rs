@@ -2,10 +2,11 @@
 //! distance 0), weighted like the controllers: `w = 1/(d² + (ε·h)²)`, normalised.
 //!
 //! VFA takes the 10 geodesically nearest vertices, the vertex itself included, with `1/(d² + 1e-3)`; in its
-//! raw units the self weight (1000) swamps the neighbours and the smoothing is nearly the identity. With the
-//! scale-free ε·h (ε = `RigParams::epsilon_in_edge_lengths`, default 0.5) the self weight is 1/(0.25 h²)
-//! against ≈ 1/(1.25 h²) for a neighbour one edge away, so a vertex keeps roughly 40 % of its own
-//! position per pass and the passes really smooth.
+//! raw units the self weight (1000) swamps the neighbours and the smoothing is nearly the identity. Here ε
+//! is scale-free, ε_s·h (`RigParams::smoothing_epsilon_in_edge_lengths`, default 0.1): the self weight is
+//! 1/(0.01 h²) against ≈ 1/h² for a neighbour one edge away, so a vertex keeps ≈ 90 % of its own value per
+//! pass — close to VFA's behaviour. ε_s = 0.5 (a 40 % self weight) measurably blurred the controllers'
+//! motion: canonical jaw open 12 % → 28 % error over 5 passes. Passes default to 0 (see `RigParams`).
 //!
 //! Distances are shortest edge paths (Dijkstra), not heat geodesics: one heat solve per vertex would cost
 //! V solves, and for the k ≈ 10 nearest vertices (within ~2 edges) edge paths are a close upper bound.

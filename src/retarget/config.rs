@@ -10,6 +10,10 @@ pub struct RetargetConfig {
     /// Remove the global rigid head motion (Kabsch on the tracked controllers) before the local blend
     /// and re-apply it after, so head turns move the whole head instead of smearing the face.
     pub rigid: bool,
+    /// The rigid fit is redone on the controllers whose residual is at most this × the median residual
+    /// (`rigid::fit_rigid_robust`); 0 = one plain least-squares fit. Measured on the Suzanne oracle's jaw
+    /// open: 9.7 % → 6.5 % mean vertex error with 3 (the jaw no longer tilts the fitted head).
+    pub rigid_inlier_factor: f32,
     pub flow: FlowInversionConfig,
     pub jump: JumpConfig,
     pub one_euro: OneEuroConfig,
@@ -26,6 +30,7 @@ impl Default for RetargetConfig {
     fn default() -> Self {
         RetargetConfig {
             rigid: true,
+            rigid_inlier_factor: 3.0,
             flow: FlowInversionConfig::default(),
             jump: JumpConfig::default(),
             one_euro: OneEuroConfig::default(),
@@ -119,6 +124,8 @@ impl RetargetConfig {
             self.jump.max_fraction_of_head > self.jump.min_fraction_of_head,
             "> jump.min_fraction_of_head",
         );
+        let f = self.rigid_inlier_factor;
+        check("rigid_inlier_factor", f, f == 0.0 || f >= 1.0, "0 (off) or >= 1");
         let e = &self.one_euro;
         check("one_euro.min_cutoff_hz", e.min_cutoff_hz, e.min_cutoff_hz > 0.0, "> 0");
         check("one_euro.beta", e.beta, e.beta >= 0.0, ">= 0");

@@ -6,16 +6,16 @@
 //! vertex and smooth (`blend.rs`) → re-apply the rigid motion. All buffers live in the struct: no
 //! allocation per frame in steady state with [`Retargeter::retarget_into`].
 
-use glam::{Quat, Vec2, Vec3, Vec3A};
+use glam::{Quat, Vec2, Vec3, Vec3A, Vec4};
 use vfa_geometry::render::RenderOutput;
 use vfa_geometry::Aabb;
 
-use super::blend::{blend, smooth, WeightTable};
+use super::blend::{blend, blend_pose, pack_controllers, pose, smooth, WeightTable};
 use super::config::RetargetConfig;
 use super::filter::OneEuroBank;
 use super::flow::FlowField;
 use super::lift::{animated_view_depth, render_view_depth, Lifter};
-use super::rigid::{fit_rigid, RigidMotion};
+use super::rigid::{fit_rigid, fit_rigid_robust, RigidMotion};
 use super::tracking::{mark_jumps, ControllerStatus};
 use crate::avatar::Rig;
 use crate::frames::{AnimatedFrame, MeshFrame, MeshQuality};
@@ -25,8 +25,13 @@ pub struct Retargeter {
     config: RetargetConfig,
     rig_key: String,
     vertex_count: usize,
-    weights: WeightTable,
-    smoothing: WeightTable,
+    /// Controller weights with `u16` indices (the per-frame blend streams this table; see `blend.rs`).
+    weights: WeightTable<u16>,
+    smoothing: WeightTable<u32>,
+    /// Rest positions as `Vec3A`, the blend's layout.
+    rest: Vec<Vec3A>,
+    /// Scratch: the controllers packed for the blend (`blend::pack_controllers`).
+    packed: Vec<Vec4>,
     passes: u32,
     lambda: f32,
     /// Per controller: the "old" end of its translation (see `lift.rs`), rest positions, source pixels.
@@ -46,8 +51,12 @@ pub struct Retargeter {
     active: Vec<f32>,
     delta: Vec<Vec3A>,
     scratch: Vec<Vec3A>,
+    /// Scratch of the robust rigid fit.
+    residuals: Vec<f32>,
     filter: OneEuroBank,
-    last_good: Option<(Vec<Vec3>, RigidMotion)>,
+    /// What the last good frame was posed from (controller residuals, tracked flags, rigid motion): a
+    /// face-lost frame re-poses it instead of every frame copying the whole mesh aside.
+    last_good: Option<GoodPose>,
     last_rigid: RigidMotion,
 }
 
@@ -57,7 +66,10 @@ impl Retargeter {
     pub fn new(rig: &Rig, config: RetargetConfig) -> Retargeter {
         let n = rig.vertex_count.min(rig.rest_positions.len());
         let c = rig.controllers.len();
-        let weights = WeightTable::new(&rig.weights, n, c, |_| 0);
+        if c > u16::MAX as usize + 1 {
+            log::warn!("rig {}: {c} controllers; only the first 65536 can be addressed, slots of the others are dropped", rig.key);
+        }
+        let weights = WeightTable::<u16>::new(&rig.weights, n, c, |_| 0);
         let smoothing = WeightTable::new(&rig.smoothing, n, n, |v| v as u32);
         if weights.dropped_slots + smoothing.dropped_slots > 0 {
             log::warn!(
@@ -75,6 +87,8 @@ impl Retargeter {
             vertex_count: n,
             weights,
             smoothing,
+            rest: rig.rest_positions[..n].iter().map(|&p| Vec3A::from(p)).collect(),
+            packed: Vec::new(),
             passes,
             lambda,
             old_positions: rig.controllers.iter().map(|c| c.rest_position.into()).collect(),
@@ -91,6 +105,7 @@ impl Retargeter {
             active: vec![1.0; c],
             delta: vec![Vec3A::ZERO; n],
             scratch: vec![Vec3A::ZERO; n],
+            residuals: Vec::new(),
             filter: OneEuroBank::new(c),
             last_good: None,
             last_rigid: RigidMotion::IDENTITY,
@@ -195,23 +210,25 @@ impl Retargeter {
             self.local.copy_from_slice(&self.translation);
         }
         self.last_rigid = rigid;
-        blend(&self.weights, &self.local, &self.active, untracked == 0, &mut self.delta);
-        smooth(&self.smoothing, &mut self.delta, &mut self.scratch, self.passes, self.lambda);
-        out.positions.clear();
-        out.positions.extend(
-            rig.rest_positions[..self.vertex_count]
-                .iter()
-                .zip(&self.delta)
-                .map(|(&rest, &d)| rigid.apply(rest + Vec3::from(d))),
-        );
+        self.pose_into(rigid, &mut out.positions);
         self.finish(rigid, out);
-        match &mut self.last_good {
-            Some((positions, motion)) => {
-                positions.clear();
-                positions.extend_from_slice(&out.positions);
-                *motion = rigid;
-            }
-            None => self.last_good = Some((out.positions.clone(), rigid)),
+        let good = self.last_good.get_or_insert_with(GoodPose::default);
+        good.local.clear();
+        good.local.extend_from_slice(&self.local);
+        good.active.clear();
+        good.active.extend_from_slice(&self.active);
+        good.rigid = rigid;
+    }
+
+    /// Blend `self.local` over the tracked controllers (`self.active`), smooth with passes > 0, and pose.
+    fn pose_into(&mut self, rigid: RigidMotion, positions: &mut Vec<Vec3>) {
+        pack_controllers(&self.local, &self.active, &mut self.packed);
+        if self.passes == 0 {
+            blend_pose(&self.weights, &self.packed, &self.rest, &rigid, positions);
+        } else {
+            blend(&self.weights, &self.packed, &mut self.delta);
+            smooth(&self.smoothing, &mut self.delta, &mut self.scratch, self.passes, self.lambda);
+            pose(&self.rest, &self.delta, &rigid, positions);
         }
     }
 
@@ -297,7 +314,13 @@ impl Retargeter {
             *m = Vec3A::from(rest) + t;
         }
         let status = &self.status;
-        let fit = fit_rigid(&self.rest_controllers, &self.moved, |i| status[i].is_tracked())?;
+        let f = self.config.rigid_inlier_factor;
+        let fit = if f > 0.0 {
+            // Floor 0.1 % of the head: an (almost) exact rigid motion keeps every controller as an inlier.
+            fit_rigid_robust(&self.rest_controllers, &self.moved, |i| status[i].is_tracked(), f, 1e-3 * self.head_size, &mut self.residuals)?
+        } else {
+            fit_rigid(&self.rest_controllers, &self.moved, |i| status[i].is_tracked())?
+        };
         let inverse = fit.inverse();
         for (l, (&rest, &m)) in self.local.iter_mut().zip(self.rest_controllers.iter().zip(&self.moved)) {
             *l = Vec3A::from(inverse.apply(Vec3::from(m)) - rest);
@@ -309,10 +332,15 @@ impl Retargeter {
         out.quality.face_lost = true;
         self.filter.reset();
         out.positions.clear();
-        let motion = match &self.last_good {
-            Some((positions, motion)) => {
-                out.positions.extend_from_slice(positions);
-                *motion
+        let motion = match self.last_good.take() {
+            Some(good) => {
+                // This frame's tracking is discarded: re-pose the last good frame from its inputs.
+                self.local.copy_from_slice(&good.local);
+                self.active.copy_from_slice(&good.active);
+                self.pose_into(good.rigid, &mut out.positions);
+                let motion = good.rigid;
+                self.last_good = Some(good);
+                motion
             }
             None => {
                 out.positions.extend_from_slice(&rig.rest_positions[..self.vertex_count]);
@@ -332,6 +360,14 @@ impl Retargeter {
             area_normals_into(&out.positions, &self.triangles, &mut out.normals);
         }
     }
+}
+
+/// The inputs of the last good pose (see `Retargeter::last_good`).
+#[derive(Debug, Clone, Default)]
+struct GoodPose {
+    local: Vec<Vec3A>,
+    active: Vec<f32>,
+    rigid: RigidMotion,
 }
 
 /// Area-weighted vertex normals (the same rule as `TriMesh::vertex_normals_into`, on indices checked by

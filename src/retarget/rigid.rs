@@ -13,6 +13,12 @@ pub struct RigidMotion {
     pub translation: Vec3,
 }
 
+impl Default for RigidMotion {
+    fn default() -> Self {
+        RigidMotion::IDENTITY
+    }
+}
+
 impl RigidMotion {
     pub const IDENTITY: RigidMotion = RigidMotion { rotation: Quat::IDENTITY, translation: Vec3::ZERO };
 
@@ -25,6 +31,54 @@ impl RigidMotion {
         let r = self.rotation.conjugate();
         RigidMotion { rotation: r, translation: -(r * self.translation) }
     }
+}
+
+/// [`fit_rigid`], then refitted (up to 5 rounds, until it stops changing) on the inliers: the points whose
+/// residual |moved − fit(rest)| is at most `inlier_factor` × the median residual (and at least `floor`, so
+/// an exact rigid motion keeps every point).
+///
+/// Why: a plain least-squares fit takes part of a local motion as head motion — an open jaw (a third
+/// of the face's controllers moving 2 cm) tilts the fitted head, and the static upper face then carries
+/// a residual rotation field that the weights interpolate with their own error. The refit ignores the
+/// moving part when it is a minority, so the residual is ≈ 0 where the face is still.
+pub fn fit_rigid_robust(
+    rest: &[Vec3],
+    moved: &[Vec3A],
+    use_it: impl Fn(usize) -> bool,
+    inlier_factor: f32,
+    floor: f32,
+    residuals: &mut Vec<f32>,
+) -> Option<RigidMotion> {
+    let mut fit = fit_rigid(rest, moved, &use_it)?;
+    // A polluted first fit spreads the local motion over all residuals, so one refit may keep some of
+    // the moving points; a few rounds (each thresholding the current fit's residuals) settle it.
+    for _ in 0..ROBUST_ROUNDS {
+        residuals.clear();
+        residuals.extend(rest.iter().zip(moved).enumerate().filter(|(i, _)| use_it(*i)).map(|(_, (&r, &m))| (Vec3::from(m) - fit.apply(r)).length()));
+        if residuals.is_empty() {
+            break;
+        }
+        let mid = residuals.len() / 2;
+        let median = *residuals.select_nth_unstable_by(mid, f32::total_cmp).1;
+        let threshold = (inlier_factor * median).max(floor);
+        let current = fit;
+        let inlier = |i: usize| use_it(i) && (Vec3::from(moved[i]) - current.apply(rest[i])).length() <= threshold;
+        match fit_rigid(rest, moved, inlier) {
+            Some(next) => fit = next,
+            None => break,
+        }
+        if next_is_same(&current, &fit) {
+            break;
+        }
+    }
+    Some(fit)
+}
+
+/// Refit rounds of [`fit_rigid_robust`].
+const ROBUST_ROUNDS: usize = 5;
+
+fn next_is_same(a: &RigidMotion, b: &RigidMotion) -> bool {
+    a.rotation.angle_between(b.rotation) < 1e-6 && (a.translation - b.translation).length() < 1e-6 * (1.0 + a.translation.length())
 }
 
 /// The rigid motion best mapping `rest[i]` to `moved[i]` over the indices where `use_it[i]`; `None` with
@@ -159,6 +213,38 @@ mod tests {
         moved[5] += Vec3A::splat(50.0);
         let fit = fit_rigid(&rest, &moved, |i| i != 5).unwrap();
         assert!(fit.rotation.angle_between(truth.rotation) < 1e-4);
+    }
+
+    #[test]
+    fn robust_fit_ignores_a_moving_minority() {
+        // 40 points on a head-sized blob; a "jaw" (the 8 lowest) also moves 2 units down and forward on
+        // top of the head motion.
+        let rest: Vec<Vec3> = (0..40)
+            .map(|i| {
+                let f = i as f32;
+                Vec3::new((f * 1.3).sin() * 5.0, (f * 0.37).cos() * 6.0, (f * 2.1).sin() * 2.0)
+            })
+            .collect();
+        let mut order: Vec<usize> = (0..rest.len()).collect();
+        order.sort_by(|&a, &b| rest[a].y.total_cmp(&rest[b].y));
+        let jaw = &order[..8];
+        let truth = RigidMotion { rotation: Quat::from_rotation_y(0.3), translation: Vec3::new(0.5, 0.0, -1.0) };
+        let mut moved: Vec<Vec3A> = rest.iter().map(|&p| truth.apply(p).into()).collect();
+        for &j in jaw {
+            moved[j] += Vec3A::new(0.0, -2.0, 1.0);
+        }
+        let plain = fit_rigid(&rest, &moved, |_| true).unwrap();
+        let mut scratch = Vec::new();
+        let robust = fit_rigid_robust(&rest, &moved, |_| true, 3.0, 1e-3, &mut scratch).unwrap();
+        // The plain fit absorbs part of the jaw (its translation is off by ≈ 8/40 of (0, −2, 1)); the
+        // refit on the inliers recovers the head motion.
+        assert!((plain.translation - truth.translation).length() > 0.3, "{plain:?}");
+        assert!(robust.rotation.angle_between(truth.rotation) < 1e-4, "{robust:?}");
+        assert!((robust.translation - truth.translation).length() < 1e-4, "{robust:?}");
+        // An exact rigid motion keeps every point (the floor): same result as the plain fit.
+        let exact: Vec<Vec3A> = rest.iter().map(|&p| truth.apply(p).into()).collect();
+        let r = fit_rigid_robust(&rest, &exact, |_| true, 3.0, 1e-3, &mut scratch).unwrap();
+        assert!(r.rotation.angle_between(truth.rotation) < 1e-4 && (r.translation - truth.translation).length() < 1e-4);
     }
 
     #[test]

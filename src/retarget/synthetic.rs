@@ -1,7 +1,7 @@
 //! A synthetic rig and animated frame of any size, for the retarget benchmarks (`benches/retarget.rs`,
 //! `vfad bench retarget`): a gently curved square sheet of `side²` vertices facing +Z, controllers on a
-//! regular sub-grid, weights over the k nearest controllers (Euclidean, inverse-square with ε = 0.5 h,
-//! the baker's rule) and 10 grid smoothing neighbours. Timing does not depend on the weights' values,
+//! regular sub-grid, weights over the k nearest controllers (Euclidean, inverse-square with the baker's
+//! default ε·h) and 10 grid smoothing neighbours (with the baker's default smoothing ε). Timing does not depend on the weights' values,
 //! only on the layout, which is the baked rig's.
 
 use glam::{Vec2, Vec3};
@@ -45,7 +45,9 @@ pub fn synthetic_rig(vertex_count: usize, controller_count: usize, k: usize, ren
             Controller { landmark: c as u32, vertex: v as u32, rest_position: p, source_pixel: pixel.to_array() }
         })
         .collect();
-    let reg_sq = (0.5 * h) * (0.5 * h);
+    let defaults = RigParams::default();
+    let reg_sq = (defaults.epsilon_in_edge_lengths * h).powi(2);
+    let smoothing_reg_sq = (defaults.smoothing_epsilon_in_edge_lengths * h).powi(2);
     let mut weights = VertexWeights { k, controller: vec![u32::MAX; n * k], weight: vec![0.0; n * k] };
     let mut best: Vec<(f32, u32)> = Vec::with_capacity(k + 1);
     for (v, p) in positions.iter().enumerate() {
@@ -77,7 +79,7 @@ pub fn synthetic_rig(vertex_count: usize, controller_count: usize, k: usize, ren
                 continue;
             }
             let d2 = ((dx * dx + dy * dy) as f32) * h * h;
-            let w = 1.0 / (d2 + reg_sq);
+            let w = 1.0 / (d2 + smoothing_reg_sq);
             smoothing.controller[v * ks + slot] = (ny as usize * side + nx as usize) as u32;
             smoothing.weight[v * ks + slot] = w;
             sum += w;
