@@ -1,9 +1,9 @@
 #!/usr/bin/env python3
-"""Times potpourri3d's heat-method solver (geometry-central) on the same icospheres as
-tests/geodesic_perf.rs, for comparison with HeatGeodesics.
+"""Times potpourri3d's heat-method solver (geometry-central) on icosphere_*.obj files, the reference
+that `vfad bench bake` runs on the same meshes it bakes (it writes them and calls this script):
 
-    VFAD_GEODESIC_OBJ_DIR=/tmp/geo cargo test -p vfa-geometry --release --test geodesic_perf -- --ignored --nocapture
-    /work/venv-bench/bin/python geometry/benches/potpourri3d_heat.py /tmp/geo
+    VFAD_BENCH_PYTHON=path/to/python-with-potpourri3d vfad bench bake
+    python3 geometry/benches/potpourri3d_heat.py DIR_WITH_ICOSPHERE_OBJS
 
 Needs `pip install potpourri3d` (numpy comes with it). Prints factor time, one-source time, 468 sources,
 and the mean relative error against the great-circle distance (vertices farther than 3h from the source).
