@@ -3,6 +3,8 @@
 
 mod common;
 
+use std::path::Path;
+
 use vfa_geometry::io::{load_avatar, LoadOptions};
 use vfa_geometry::AvatarMesh;
 use vfad::avatar::sampling::sample_front_controllers;
@@ -16,6 +18,7 @@ const CANONICAL: &str = "avatars/mediapipe-canonical-face/canonical_face_model.o
 /// MediaPipe outer-lip landmarks (upper 61 … 291, lower 146 … 375), always controllers in VFA.
 const OUTER_LIPS: [u32; 20] = [61, 185, 40, 39, 37, 0, 267, 269, 270, 409, 291, 146, 91, 181, 84, 17, 314, 405, 321, 375];
 const SUZANNE: &str = "avatars/suzanne/glTF/Suzanne.gltf";
+const SUZANNE_CONTROLLERS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/fixtures/avatars/suzanne.controllers.json");
 
 fn load(relative: &str) -> Option<AvatarMesh> {
     let path = common::shared_data(relative)?;
@@ -47,14 +50,15 @@ fn check_table(name: &str, avatar: &AvatarMesh, set: &ControllerSet, layout: &Fa
             assert!(!case.mesh.quality.face_lost);
             assert!(e.measured_vertices > avatar.source.vertex_count() / 4);
             // The goal: < 10 % of the deformation's mean magnitude. Measured with the rig defaults (k = 10,
-            // ε = 0.05 h, no smoothing passes, robust rigid fit; docs/retarget.md): canonical 3.0 / 5.5 /
-            // 2.6 %, Suzanne jaw 6.5 %, turn 3.2 %. Suzanne's smile misses it: 26 % (geodesic; 25 %
-            // Euclidean). Its Gaussian (σ = 0.19) is narrower than the 150 sampled controllers' spacing —
-            // the nearest controller to a mouth corner is 0.13 away — and feeding the *true* controller
-            // motion through the same weights already leaves 20–25 %: the limit is the controller density,
-            // not the tracking. That bound is the measured value × 1.2, a regression guard, not the goal.
+            // ε = 0.05 h, no smoothing passes, robust rigid fit; docs/retarget.md): canonical 2.9 / 5.5 /
+            // 2.6 %; Suzanne (the shipped 300 controllers) jaw 2.8 %, turn 2.6 %. Suzanne's smile misses
+            // it: 16.0 % geodesic, 15.4 % Euclidean (25.5 % with 150 controllers). Its Gaussian (σ = 0.19)
+            // covers ≈ 400 vertices of which only ≈ 100 are controllers; blending the *true* controller
+            // motion with the same weights already gives 14 %, and half the error is on the lips' grazing
+            // sides, where the sampler's camera-facing rule (cos ≥ 0.3) puts no controllers — 400 or 468
+            // controllers still give 15 %. That bound is the measured value × 1.2, a regression guard, not the goal.
             let bound = match (name, d) {
-                ("suzanne", Deformation::Smile { .. }) => 0.31,
+                ("suzanne", Deformation::Smile { .. }) => 0.19,
                 _ => 0.10,
             };
             assert!(e.relative < bound, "{name} {metric:?} {}: relative error {:.3} ≥ {bound}", d.name(), e.relative);
@@ -74,7 +78,9 @@ fn oracle_canonical_face_shared_data() {
 fn oracle_suzanne_shared_data() {
     let Some(avatar) = load(SUZANNE) else { return };
     let layout = FaceLayout::from_mesh(&avatar.source.positions);
-    let set = sample_front_controllers(&avatar, 150, 256, "oracle test: farthest-point front sample").unwrap();
+    // The shipped controller file (docs/controllers.md), so the oracle measures the rig users get.
+    let set = ControllerSet::load(Path::new(SUZANNE_CONTROLLERS)).unwrap();
+    assert_eq!(set.controllers.len(), 300);
     check_table("suzanne", &avatar, &set, &layout);
 }
 
