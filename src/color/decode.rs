@@ -42,6 +42,8 @@ pub enum DecodeError {
     Jpeg { width: u32, height: u32, reason: String },
     #[error("JPEG decodes to {got_width}x{got_height} but the stream says {width}x{height}")]
     JpegSize { width: u32, height: u32, got_width: u32, got_height: u32 },
+    #[error("{format} image {width}x{height} must be {expected} bytes, got {got}")]
+    Size { format: &'static str, width: u32, height: u32, expected: usize, got: usize },
     #[error("{format} image {width}x{height}: odd width, 4:2:x chroma needs an even width")]
     OddWidth { format: &'static str, width: u32, height: u32 },
 }
@@ -66,6 +68,14 @@ impl ColorDecoder {
     /// Decodes into `out`, growing its buffer only when the size changes.
     pub fn decode_into(&self, image: &Image, out: &mut RgbImage) -> Result<(), DecodeError> {
         let (w, h) = (image.width, image.height);
+        // `Image`'s fields are public, so its size check can be bypassed; the converters below slice by
+        // width × height and must not see a short buffer.
+        if let Some(expected) = image.format.expected_len(w, h) {
+            if image.data.len() != expected {
+                let format = image.format.name();
+                return Err(DecodeError::Size { format, width: w, height: h, expected, got: image.data.len() });
+            }
+        }
         match image.format {
             PixelFormat::Mjpeg => decode_jpeg(&image.data, w, h, out),
             PixelFormat::Nv12 => {
@@ -215,5 +225,15 @@ mod tests {
         assert!(matches!(err, DecodeError::JpegSize { got_width: 16, .. }), "{err}");
         let depth = image(PixelFormat::Depth16, 1, 1, vec![0, 0]);
         assert!(ColorDecoder::new().decode(&depth).is_err());
+    }
+
+    #[test]
+    fn short_uncompressed_buffer_is_an_error_not_a_panic() {
+        for format in [PixelFormat::Nv12, PixelFormat::Yuy2, PixelFormat::Bgra, PixelFormat::Rgb8] {
+            let mut img = image(format, 4, 2, vec![0; format.expected_len(4, 2).expect("uncompressed")]);
+            img.data.pop();
+            let err = ColorDecoder::new().decode(&img).unwrap_err();
+            assert!(matches!(err, DecodeError::Size { got, expected, .. } if got + 1 == expected), "{err}");
+        }
     }
 }

@@ -22,7 +22,7 @@ pub fn parse_frame_range(text: &str) -> anyhow::Result<Range<u64>> {
         Ok(start..end)
     } else {
         let index: u64 = text.parse().with_context(bad)?;
-        Ok(index..index + 1)
+        Ok(index..index.saturating_add(1))
     }
 }
 

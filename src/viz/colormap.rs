@@ -19,7 +19,7 @@ impl DepthRange {
         valid.sort_unstable();
         let at = |q: f64| valid[((valid.len() - 1) as f64 * q).round() as usize];
         let (near_mm, far_mm) = (at(0.02), at(0.98));
-        DepthRange { near_mm, far_mm: far_mm.max(near_mm + 1) }
+        DepthRange { near_mm, far_mm: far_mm.max(near_mm.saturating_add(1)) }
     }
 }
 
@@ -37,7 +37,7 @@ pub fn rainbow(t: f32) -> [u8; 3] {
 
 /// Colourises a depth image: near = red, far = blue, no measurement = black.
 pub fn colorize_depth(depth_mm: &[u16], range: DepthRange) -> Vec<u8> {
-    let span = f32::from(range.far_mm - range.near_mm).max(1.0);
+    let span = f32::from(range.far_mm.saturating_sub(range.near_mm)).max(1.0);
     let mut out = Vec::with_capacity(depth_mm.len() * 3);
     for &d in depth_mm {
         if d == 0 {

@@ -144,8 +144,10 @@ impl Image {
         if !matches!(self.format, PixelFormat::Depth16 | PixelFormat::Ir16) || x >= self.width || y >= self.height {
             return None;
         }
+        // The fields are public, so the buffer may be shorter than width × height says.
         let i = 2 * (y as usize * self.width as usize + x as usize);
-        Some(u16::from_le_bytes([self.data[i], self.data[i + 1]]))
+        let bytes: [u8; 2] = self.data.get(i..i + 2)?.try_into().ok()?;
+        Some(u16::from_le_bytes(bytes))
     }
 }
 
