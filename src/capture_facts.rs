@@ -5,7 +5,7 @@
 use std::time::Instant;
 
 use serde::Serialize;
-use vfa_backend::Capture;
+use vfa_backend::{Capture, Image};
 
 use crate::color::{ColorDecoder, RgbImage};
 use crate::depth_stats::{DepthStats, DepthStatsCalculator};
@@ -36,6 +36,19 @@ pub struct ImageFacts {
     pub mean_rgb: Option<[f32; 3]>,
 }
 
+impl ImageFacts {
+    fn of(image: &Image, mean_rgb: Option<[f32; 3]>) -> ImageFacts {
+        ImageFacts {
+            format: image.format.name(),
+            width: image.width,
+            height: image.height,
+            bytes: image.data.len(),
+            device_timestamp_ns: image.timestamp.device_ns,
+            mean_rgb,
+        }
+    }
+}
+
 /// Reusable state of the stage: the decoder, its output buffer and the depth histogram.
 #[derive(Debug, Default)]
 pub struct CaptureFactsStage {
@@ -56,27 +69,13 @@ impl CaptureFactsStage {
                     None
                 }
             };
-            ImageFacts {
-                format: image.format.name(),
-                width: image.width,
-                height: image.height,
-                bytes: image.data.len(),
-                device_timestamp_ns: image.timestamp.device_ns,
-                mean_rgb,
-            }
+            ImageFacts::of(image, mean_rgb)
         });
         let depth = capture.depth.as_ref().and_then(|image| {
             let values = image.as_u16()?;
             Some(self.depth_stats.compute(&values, image.width, image.height))
         });
-        let ir = capture.ir.as_ref().map(|image| ImageFacts {
-            format: image.format.name(),
-            width: image.width,
-            height: image.height,
-            bytes: image.data.len(),
-            device_timestamp_ns: image.timestamp.device_ns,
-            mean_rgb: None,
-        });
+        let ir = capture.ir.as_ref().map(|image| ImageFacts::of(image, None));
         CaptureFacts {
             index,
             device_timestamp_ns: capture.device_timestamp_ns(),

@@ -141,9 +141,13 @@ pub fn run(
             let mut capture = capture;
             if options.live {
                 while let Some(newer) = consumer.try_pop() {
-                    if let CaptureEvent::Capture(newer) = newer {
-                        capture = newer;
-                        summary.captures_dropped += 1;
+                    match newer {
+                        CaptureEvent::Capture(newer) => {
+                            capture = newer;
+                            summary.captures_dropped += 1;
+                        }
+                        // Retries queued behind the skipped captures still count.
+                        CaptureEvent::Retried => summary.retried_errors += 1,
                     }
                 }
             }

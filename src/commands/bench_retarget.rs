@@ -28,9 +28,10 @@ pub fn bench_retarget(iterations: u32) -> anyhow::Result<()> {
             .collect();
         samples.sort_by(f64::total_cmp);
         println!(
-            "retarget {} vertices, {} controllers, k = 10, 5 smoothing passes: median {:.3} ms, best {:.3} ms per frame (single thread)",
+            "retarget {} vertices, {} controllers, k = 10, {} smoothing passes: median {:.3} ms, best {:.3} ms per frame (single thread)",
             rig.vertex_count,
             rig.controllers.len(),
+            rig.params.smoothing_passes,
             samples[samples.len() / 2],
             samples[0]
         );

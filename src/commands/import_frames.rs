@@ -11,26 +11,26 @@ use vfa_replay::mcap::McapWriter;
 
 use crate::cli::ImportFramesArgs;
 
-/// `fx,fy,cx,cy` in pixels.
-pub fn parse_pinhole(text: &str, what: &str) -> anyhow::Result<[f32; 4]> {
+/// Exactly `N` comma-separated numbers; `expected` says what they mean in the error message.
+fn parse_numbers<const N: usize>(text: &str, what: &str, expected: &str) -> anyhow::Result<[f32; N]> {
     let values: Vec<f32> = text
         .split(',')
         .map(|v| v.trim().parse::<f32>())
         .collect::<Result<_, _>>()
-        .with_context(|| format!("{what} `{text}`: expected four numbers fx,fy,cx,cy"))?;
-    let [fx, fy, cx, cy] = values[..] else { bail!("{what} `{text}`: expected four numbers fx,fy,cx,cy, got {}", values.len()) };
+        .with_context(|| format!("{what} `{text}`: expected {expected}"))?;
+    let count = values.len();
+    values.try_into().map_err(|_| anyhow::anyhow!("{what} `{text}`: expected {expected}, got {count}"))
+}
+
+/// `fx,fy,cx,cy` in pixels.
+pub fn parse_pinhole(text: &str, what: &str) -> anyhow::Result<[f32; 4]> {
+    let [fx, fy, cx, cy] = parse_numbers(text, what, "four numbers fx,fy,cx,cy")?;
     ensure!(fx > 0.0 && fy > 0.0 && fx.is_finite() && fy.is_finite(), "{what} `{text}`: focal lengths must be positive");
     Ok([fx, fy, cx, cy])
 }
 
 fn parse_translation(text: &str) -> anyhow::Result<[f32; 3]> {
-    let values: Vec<f32> = text
-        .split(',')
-        .map(|v| v.trim().parse::<f32>())
-        .collect::<Result<_, _>>()
-        .with_context(|| format!("--depth-to-color-mm `{text}`: expected x,y,z in millimetres"))?;
-    let [x, y, z] = values[..] else { bail!("--depth-to-color-mm `{text}`: expected three numbers") };
-    Ok([x, y, z])
+    parse_numbers(text, "--depth-to-color-mm", "three numbers x,y,z in millimetres")
 }
 
 fn sorted_glob(pattern: &str, what: &str) -> anyhow::Result<Vec<PathBuf>> {
@@ -116,7 +116,7 @@ pub fn import_frames(args: &ImportFramesArgs) -> anyhow::Result<()> {
     let frame_ns = 1e9 / args.fps;
     let timestamp = |i: usize| Timestamp { device_ns: (i as f64 * frame_ns).round() as u64, host_ns: 0 };
     let first_color = read_color(&color_paths[0], timestamp(0))?;
-    let (first_depth, _) = read_depth(&depth_paths[0], args.depth_scale, timestamp(0))?;
+    let (first_depth, first_clipped) = read_depth(&depth_paths[0], args.depth_scale, timestamp(0))?;
     let (cw, ch) = (first_color.width, first_color.height);
     let (dw, dh) = (first_depth.width, first_depth.height);
     if depth_pinhole.is_none() {
@@ -151,18 +151,21 @@ pub fn import_frames(args: &ImportFramesArgs) -> anyhow::Result<()> {
         ]),
     };
     let mut writer = McapWriter::create(&args.out, &info, &calibration).with_context(|| format!("cannot create {}", args.out.display()))?;
-    let mut clipped_total = 0u64;
-    for (i, (color_path, depth_path)) in color_paths.iter().zip(&depth_paths).enumerate() {
+    let color_format = first_color.format;
+    // The first pair was read above to size the calibration; write it instead of reading it again.
+    writer.write_capture(&Capture { color: Some(first_color), depth: Some(first_depth), ir: None, imu: Vec::new() })?;
+    let mut clipped_total = first_clipped;
+    for (i, (color_path, depth_path)) in color_paths.iter().zip(&depth_paths).enumerate().skip(1) {
         let color = read_color(color_path, timestamp(i))?;
         let (depth, clipped) = read_depth(depth_path, args.depth_scale, timestamp(i))?;
         ensure!(
-            (color.width, color.height, color.format) == (cw, ch, first_color.format),
+            (color.width, color.height, color.format) == (cw, ch, color_format),
             "{}: {}x{} {} differs from the first colour image ({cw}x{ch} {})",
             color_path.display(),
             color.width,
             color.height,
             color.format.name(),
-            first_color.format.name()
+            color_format.name()
         );
         ensure!((depth.width, depth.height) == (dw, dh), "{}: {}x{} differs from the first depth image ({dw}x{dh})", depth_path.display(), depth.width, depth.height);
         clipped_total += clipped;
@@ -175,10 +178,27 @@ pub fn import_frames(args: &ImportFramesArgs) -> anyhow::Result<()> {
     println!(
         "imported {} RGBD frames ({} colour {cw}x{ch}, depth {dw}x{dh}) at {} fps into {} ({} bytes)",
         summary.captures,
-        first_color.format.name(),
+        color_format.name(),
         args.fps,
         args.out.display(),
         summary.bytes
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn number_lists_name_the_flag_and_the_count() {
+        assert_eq!(parse_pinhole("60, 61,32,24", "--intrinsics").expect("valid"), [60.0, 61.0, 32.0, 24.0]);
+        let err = parse_pinhole("60,61,32", "--intrinsics").unwrap_err().to_string();
+        assert!(err.contains("--intrinsics `60,61,32`") && err.contains("got 3"), "{err}");
+        assert!(parse_pinhole("0,1,2,3", "--intrinsics").is_err());
+        assert_eq!(parse_translation("-32,0,4.5").expect("valid"), [-32.0, 0.0, 4.5]);
+        let err = parse_translation("1,x,2").unwrap_err().to_string();
+        assert!(err.contains("--depth-to-color-mm `1,x,2`"), "{err}");
+        assert!(parse_translation("1,2").unwrap_err().to_string().contains("got 2"));
+    }
 }

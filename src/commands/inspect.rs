@@ -4,7 +4,7 @@ use std::path::Path;
 
 use anyhow::{bail, Context};
 use serde::Serialize;
-use vfa_backend::calibration::{parse_factory_json, CameraCalibration, ColorResolution, DepthMode, Extrinsics};
+use vfa_backend::calibration::{CameraCalibration, ColorResolution, DepthMode, Extrinsics};
 use vfa_backend::{Calibration, DeviceInfo, StreamInfo};
 
 use crate::cli::InspectArgs;
@@ -147,14 +147,24 @@ pub fn parse_color_resolution(text: &str) -> anyhow::Result<ColorResolution> {
         .with_context(|| format!("colour resolution `{text}`: expected 720P, 1080P, 1440P, 1536P, 2160P or 3072P"))
 }
 
+/// `--depth-mode` and `--color-resolution`, each defaulting to the given mode when not given.
+fn requested_modes(
+    args: &InspectArgs,
+    default_depth_mode: DepthMode,
+    default_color_resolution: ColorResolution,
+) -> anyhow::Result<(DepthMode, ColorResolution)> {
+    let depth_mode = args.depth_mode.as_deref().map(parse_depth_mode).transpose()?.unwrap_or(default_depth_mode);
+    let color_resolution =
+        args.color_resolution.as_deref().map(parse_color_resolution).transpose()?.unwrap_or(default_color_resolution);
+    Ok((depth_mode, color_resolution))
+}
+
 /// The calibration at the requested modes: re-derived from the factory JSON when a mode is overridden.
 fn calibration_at(base: &Calibration, args: &InspectArgs, file: &Path) -> anyhow::Result<Calibration> {
     if args.depth_mode.is_none() && args.color_resolution.is_none() {
         return Ok(base.clone());
     }
-    let depth_mode = args.depth_mode.as_deref().map(parse_depth_mode).transpose()?.unwrap_or(base.depth_mode);
-    let color_resolution =
-        args.color_resolution.as_deref().map(parse_color_resolution).transpose()?.unwrap_or(base.color_resolution);
+    let (depth_mode, color_resolution) = requested_modes(args, base.depth_mode, base.color_resolution)?;
     let Some(json) = &base.factory_json else {
         bail!("{}: has no factory calibration (not recorded from an Azure Kinect), so other modes cannot be derived", file.display());
     };
@@ -165,12 +175,10 @@ fn calibration_at(base: &Calibration, args: &InspectArgs, file: &Path) -> anyhow
 pub fn inspect(args: &InspectArgs) -> anyhow::Result<()> {
     let report = if let Some(path) = &args.calibration {
         let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
-        parse_factory_json(&bytes).with_context(|| format!("{}: not a valid Azure Kinect calibration", path.display()))?;
-        let depth_mode = args.depth_mode.as_deref().map(parse_depth_mode).transpose()?.unwrap_or(DepthMode::NfovUnbinned);
-        let color_resolution =
-            args.color_resolution.as_deref().map(parse_color_resolution).transpose()?.unwrap_or(ColorResolution::R720p);
+        let (depth_mode, color_resolution) = requested_modes(args, DepthMode::NfovUnbinned, ColorResolution::R720p)?;
+        // `from_factory_json` parses the JSON itself; its errors name the field that is wrong.
         let calibration = Calibration::from_factory_json(&bytes, depth_mode, color_resolution)
-            .with_context(|| format!("{}: calibration", path.display()))?;
+            .with_context(|| format!("{}: not a usable Azure Kinect calibration", path.display()))?;
         InspectReport {
             file: path.display().to_string(),
             kind: "calibration",
