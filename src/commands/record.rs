@@ -23,9 +23,12 @@ pub fn record(args: &RecordArgs) -> anyhow::Result<()> {
             Ok(None) => break,
             Err(e) if e.retryable() => log::warn!("capture: {e}; retrying"),
             Err(e) => {
-                // Keep what was recorded: finish the file so it is complete up to here.
+                // Stop the device whatever happens next, then keep what was recorded: finish the file so
+                // it is complete up to here.
+                if let Err(stop_error) = backend.stop() {
+                    log::warn!("stopping the backend after a capture error: {stop_error}");
+                }
                 let summary = writer.finish()?;
-                backend.stop()?;
                 return Err(anyhow::Error::new(e)
                     .context(format!("capture failed after {} captures (kept in {})", summary.captures, args.out.display())));
             }

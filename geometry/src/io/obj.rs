@@ -252,7 +252,10 @@ pub fn write_obj(path: &Path, positions: &[Vec3], mesh: &AvatarMesh) -> Result<(
     for tri in &mesh.render_triangles {
         s.push('f');
         for &r in tri {
-            let source = mesh.render_to_source.get(r as usize).copied().unwrap_or(0) + 1;
+            let Some(&source) = mesh.render_to_source.get(r as usize) else {
+                return Err(format_error(path, format!("render vertex {r} has no source vertex (render_to_source has {})", mesh.render_to_source.len())));
+            };
+            let source = source + 1;
             if has_uv {
                 let _ = write!(s, " {source}/{}", r + 1);
             } else {
