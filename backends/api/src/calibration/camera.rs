@@ -20,7 +20,8 @@ struct Distorted {
     jacobian: [f64; 4],
 }
 
-/// The lens parameters widened to f64 once per call.
+/// The lens parameters widened to f64: once per call, or once per camera for callers that project many
+/// points ([`Projector`]).
 struct Lens {
     rational_6kt: bool,
     cx: f64,
@@ -112,6 +113,33 @@ impl Lens {
     }
 }
 
+fn project_with(lens: &Lens, point_mm: [f32; 3]) -> Option<[f32; 2]> {
+    let [x, y, z] = point_mm.map(f64::from);
+    if z.is_nan() || z <= 0.0 {
+        return None;
+    }
+    let [u, v] = lens.distort([x / z, y / z], false)?.pixel;
+    let pixel = [u as f32, v as f32];
+    (pixel[0].is_finite() && pixel[1].is_finite()).then_some(pixel)
+}
+
+/// [`Intrinsics::project`] with the lens prepared once, for per-pixel loops (registration).
+pub(crate) struct Projector {
+    lens: Option<Lens>,
+}
+
+impl Projector {
+    pub(crate) fn new(intrinsics: &Intrinsics) -> Projector {
+        Projector { lens: intrinsics.can_project().then(|| Lens::new(intrinsics)) }
+    }
+
+    /// Exactly [`Intrinsics::project`] of the intrinsics it was made from.
+    #[inline]
+    pub(crate) fn project(&self, point_mm: [f32; 3]) -> Option<[f32; 2]> {
+        project_with(self.lens.as_ref()?, point_mm)
+    }
+}
+
 impl Intrinsics {
     /// A distortion-free pinhole camera (Brown–Conrady with every coefficient 0). Its metric radius covers
     /// twice the normalised radius of the farthest image corner, so every pixel unprojects and points a bit
@@ -154,13 +182,10 @@ impl Intrinsics {
     /// Camera-frame point (mm, or any unit) → pixel. `None` when z ≤ 0, the point lies outside the metric
     /// radius, or the model cannot project. The pixel may lie outside the image.
     pub fn project(&self, point_mm: [f32; 3]) -> Option<[f32; 2]> {
-        let [x, y, z] = point_mm.map(f64::from);
-        if z.is_nan() || z <= 0.0 || !self.can_project() {
+        if !self.can_project() {
             return None;
         }
-        let [u, v] = Lens::new(self).distort([x / z, y / z], false)?.pixel;
-        let pixel = [u as f32, v as f32];
-        (pixel[0].is_finite() && pixel[1].is_finite()).then_some(pixel)
+        project_with(&Lens::new(self), point_mm)
     }
 
     /// Pixel + depth (the point's z, mm) → camera-frame point. `None` when depth is not positive and finite

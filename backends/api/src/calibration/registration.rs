@@ -5,6 +5,7 @@
 
 use std::sync::{Mutex, TryLockError};
 
+use super::camera::Projector;
 use super::types::{CalibrationError, Extrinsics, Intrinsics};
 use super::{Calibration, CameraId};
 
@@ -91,6 +92,8 @@ impl Vertex {
 pub struct DepthToColor {
     rays: RayTable,
     color: Intrinsics,
+    /// `color`'s lens prepared once: projection runs for every depth pixel of every frame.
+    color_projector: Projector,
     color_from_depth: Extrinsics,
     /// Two rows of vertices, reused across frames so steady-state registration does not allocate.
     scratch: Mutex<Vec<Vertex>>,
@@ -120,6 +123,7 @@ impl DepthToColor {
         Ok(DepthToColor {
             rays,
             color,
+            color_projector: Projector::new(&color),
             color_from_depth: calibration.extrinsics(CameraId::Depth, CameraId::Color),
             scratch: Mutex::new(Vec::new()),
         })
@@ -183,7 +187,7 @@ impl DepthToColor {
     fn vertex(&self, index: usize, depth_mm: u16) -> Vertex {
         let Some(point) = self.rays.point(index, depth_mm) else { return Vertex::INVALID };
         let in_color = self.color_from_depth.apply(point);
-        match self.color.project(in_color) {
+        match self.color_projector.project(in_color) {
             Some([u, v]) => Vertex { u, v, z_mm: in_color[2], valid: true },
             None => Vertex::INVALID,
         }
@@ -242,19 +246,23 @@ impl DepthToColor {
     /// Fill the colour pixels whose centres lie inside the triangle (edges inclusive) with the
     /// screen-space linear interpolation of z, keeping the nearer value where one is already set.
     fn draw_triangle(&self, [a, b, c]: [Vertex; 3], out: &mut [u16]) {
-        let area = edge(a, b, c.u, c.v);
-        if area.abs() < 1e-12 {
-            return;
-        }
         let (u_min, u_max) = (a.u.min(b.u).min(c.u), a.u.max(b.u).max(c.u));
         let (v_min, v_max) = (a.v.min(b.v).min(c.v), a.v.max(b.v).max(c.v));
         if u_max - u_min > MAX_TRIANGLE_SPAN_PX || v_max - v_min > MAX_TRIANGLE_SPAN_PX {
             return;
         }
         // Pixel centres are at integer coordinates. The box is widened by the same slack as the edge test
-        // so a vertex a hair off a pixel centre still covers it.
+        // so a vertex a hair off a pixel centre still covers it. Most triangles (a 2×2 depth block covers
+        // about one colour pixel) hold no pixel centre at all, so this comes before any other work.
         let (x0, x1) = pixel_span(u_min - EDGE_TOLERANCE, u_max + EDGE_TOLERANCE, self.color.width);
         let (y0, y1) = pixel_span(v_min - EDGE_TOLERANCE, v_max + EDGE_TOLERANCE, self.color.height);
+        if x0 >= x1 || y0 >= y1 {
+            return;
+        }
+        let area = edge(a, b, c.u, c.v);
+        if area.abs() < 1e-12 {
+            return;
+        }
         let inv_area = 1.0 / area;
         let stride = self.color.width as usize;
         for y in y0..y1 {
