@@ -54,4 +54,3 @@ pub fn plane(cells: u32, jitter: f32) -> TriMesh {
     TriMesh::new(positions, triangles)
 }
 
-pub use vfa_geometry::shapes::write_obj;
