@@ -2,23 +2,12 @@
 //! variant, and Suzanne (glTF with external buffer and textures).
 #![allow(clippy::unwrap_used)] // tests may abort on unexpected failures
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use glam::Vec3;
 use vfa_geometry::io::{load_avatar, load_gltf, load_obj, write_gltf_take, write_obj, LoadOptions};
 
-/// The shared-data file, or `None` (with a notice) when it is absent and not required.
-fn shared_data(relative: &str) -> Option<PathBuf> {
-    let path = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../shared/data")).join(relative);
-    if path.exists() {
-        return Some(path);
-    }
-    if std::env::var("VFAD_REQUIRE_SHARED_DATA").as_deref() == Ok("1") {
-        panic!("required shared data file {} is missing", path.display());
-    }
-    eprintln!("skipping: {} not found", path.display());
-    None
-}
+use vfa_backend::testing::shared_data;
 
 const FACE: &str = "avatars/mediapipe-canonical-face/canonical_face_model.obj";
 const IRIS: &str = "avatars/mediapipe-canonical-face/face_model_with_iris.obj";

@@ -225,19 +225,10 @@ fn multi_source_distance_is_distance_to_the_nearest_source() {
 
 // ---- real data ---------------------------------------------------------------------------------
 
-/// Reads a shared-data file, or `None` (with a notice) when it is absent and not required.
+/// Reads a shared-data file as text, or `None` when it is absent (see `vfa_backend::testing`).
 fn shared_data(relative: &str) -> Option<String> {
-    let path = format!("{}/../../shared/data/{relative}", env!("CARGO_MANIFEST_DIR"));
-    match std::fs::read_to_string(&path) {
-        Ok(text) => Some(text),
-        Err(e) => {
-            if std::env::var("VFAD_REQUIRE_SHARED_DATA").as_deref() == Ok("1") {
-                panic!("{path}: {e} (VFAD_REQUIRE_SHARED_DATA=1)");
-            }
-            println!("skipping: {path}: {e}");
-            None
-        }
-    }
+    let bytes = vfa_backend::testing::shared_data_bytes(relative)?;
+    Some(String::from_utf8(bytes).unwrap())
 }
 
 /// Minimal OBJ reader for `v x y z` and `f a/b c/d e/f` (1-based) lines.

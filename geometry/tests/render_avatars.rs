@@ -12,17 +12,7 @@ use vfa_geometry::render::{
 };
 use vfa_geometry::{AvatarMesh, TriMesh};
 
-fn shared_data(relative: &str) -> Option<PathBuf> {
-    let path = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../shared/data")).join(relative);
-    if path.exists() {
-        return Some(path);
-    }
-    if std::env::var("VFAD_REQUIRE_SHARED_DATA").as_deref() == Ok("1") {
-        panic!("required shared data file {} is missing", path.display());
-    }
-    eprintln!("skipping: {} not found", path.display());
-    None
-}
+use vfa_backend::testing::shared_data;
 
 /// A closed latitude–longitude sphere: `rings`×`segments` quads, poles as fans (2·segments·(rings−1)
 /// triangles), counter-clockwise from outside.

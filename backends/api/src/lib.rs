@@ -24,6 +24,7 @@ mod capture;
 mod error;
 mod image;
 mod imu;
+pub mod testing;
 
 pub use backend::{Backend, BackendEntry, BackendOptions, DeviceInfo, StreamInfo, StreamKind, DEFAULT_CAPTURE_TIMEOUT};
 pub use calibration::Calibration;

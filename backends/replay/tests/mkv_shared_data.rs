@@ -8,25 +8,9 @@ use vfa_backend::{PixelFormat, StreamKind};
 use vfa_replay::mkv::MkvReader;
 use vfa_replay::RecordingReader;
 
-const RECORDING: &str = concat!(
-    env!("CARGO_MANIFEST_DIR"),
-    "/../../../shared/data/k4a/pyk4a-recording/recording.mkv"
-);
-
-/// The recording's path, or `None` (skip) when shared data is absent — unless `VFAD_REQUIRE_SHARED_DATA=1`.
+/// The real recording's path, or `None` (skip) when shared data is absent (see `vfa_backend::testing`).
 fn shared_data_recording() -> Option<PathBuf> {
-    let path = PathBuf::from(RECORDING);
-    if path.is_file() {
-        return Some(path);
-    }
-    if std::env::var("VFAD_REQUIRE_SHARED_DATA").as_deref() == Ok("1") {
-        panic!(
-            "shared data {} is required (VFAD_REQUIRE_SHARED_DATA=1) but missing",
-            path.display()
-        );
-    }
-    eprintln!("skipping: shared data {} not available", path.display());
-    None
+    vfa_backend::testing::shared_data("k4a/pyk4a-recording/recording.mkv")
 }
 
 fn close(actual: f32, expected: f32, tolerance: f32) -> bool {

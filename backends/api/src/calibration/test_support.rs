@@ -6,22 +6,9 @@ use serde_json::Value;
 
 use super::types::{DistortionModel, Intrinsics};
 
-const REAL_CALIBRATION: &str =
-    concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data/k4a/pyk4a-recording/calibration.json");
-
-/// The real pyk4a calibration.json, or `None` (with a notice) when the shared data is absent — unless
-/// `VFAD_REQUIRE_SHARED_DATA=1`, in which case its absence fails the test.
+/// The real pyk4a calibration.json, or `None` when the shared data is absent (see [`crate::testing`]).
 pub(crate) fn real_calibration_json() -> Option<Vec<u8>> {
-    match std::fs::read(REAL_CALIBRATION) {
-        Ok(bytes) => Some(bytes),
-        Err(e) => {
-            if std::env::var("VFAD_REQUIRE_SHARED_DATA").as_deref() == Ok("1") {
-                panic!("shared data {REAL_CALIBRATION} is required but unreadable: {e}");
-            }
-            eprintln!("skipping: shared data {REAL_CALIBRATION} not available ({e})");
-            None
-        }
-    }
+    crate::testing::shared_data_bytes("k4a/pyk4a-recording/calibration.json")
 }
 
 /// Parse `json`, let `edit` change the value, and serialise it again.

@@ -636,17 +636,7 @@ fn writer_rejects_images_the_reader_would_reject() {
 
 // ---------------------------------------------------------------- real bytes
 
-fn shared_data(relative: &str) -> Option<std::path::PathBuf> {
-    let path = std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data/")).join(relative);
-    if path.exists() {
-        return Some(path);
-    }
-    if std::env::var("VFAD_REQUIRE_SHARED_DATA").as_deref() == Ok("1") {
-        panic!("shared data file {} is missing and VFAD_REQUIRE_SHARED_DATA=1", path.display());
-    }
-    eprintln!("skipping: shared data file {} is absent", path.display());
-    None
-}
+use vfa_backend::testing::shared_data;
 
 /// Finds `needle` in `haystack`.
 fn find(haystack: &[u8], needle: &[u8], from: usize) -> Option<usize> {

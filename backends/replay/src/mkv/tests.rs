@@ -451,25 +451,10 @@ fn invalid_calibration_json_names_the_attachment_offset() {
 // ---------------------------------------------------------------------------------------------------
 // Shared data: the real calibration JSON for synthetic files, and the real recording itself.
 
-const SHARED_DIR: &str = concat!(
-    env!("CARGO_MANIFEST_DIR"),
-    "/../../../shared/data/k4a/pyk4a-recording"
-);
-
-/// Reads a shared-data file, or returns `None` (skip) when the data is absent — unless
-/// `VFAD_REQUIRE_SHARED_DATA=1`, when absence fails the test.
+/// Reads a file of the real pyk4a recording folder, or `None` (skip) when the shared data is absent
+/// (see `vfa_backend::testing`).
 fn shared_data(file: &str) -> Option<Vec<u8>> {
-    let path = format!("{SHARED_DIR}/{file}");
-    match std::fs::read(&path) {
-        Ok(bytes) => Some(bytes),
-        Err(e) => {
-            if std::env::var("VFAD_REQUIRE_SHARED_DATA").as_deref() == Ok("1") {
-                panic!("shared data {path} is required (VFAD_REQUIRE_SHARED_DATA=1) but unreadable: {e}");
-            }
-            eprintln!("skipping: shared data {path} not available ({e})");
-            None
-        }
-    }
+    vfa_backend::testing::shared_data_bytes(&format!("k4a/pyk4a-recording/{file}"))
 }
 
 /// A synthetic 3-capture recording exercising every block form; see the expectations in the test.
