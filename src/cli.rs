@@ -42,6 +42,42 @@ pub enum Command {
     Bake(BakeArgs),
     /// Render an avatar's source image: colour and depth side by side, controllers as dots.
     Snapshot(SnapshotArgs),
+    /// Find the face in still images (PNG/JPEG): box, score, 478 landmarks and 52 blendshape scores.
+    Landmarks(LandmarksArgs),
+}
+
+/// Where the inference runtime and models are and how they run (every command that runs a model).
+#[derive(Debug, Clone, Args)]
+pub struct InferenceArgs {
+    /// Models directory (default: $VFAD_MODELS_DIR, else $XDG_CACHE_HOME/vfad/models or ~/.cache/vfad/models,
+    /// where scripts/setup-models installs).
+    #[arg(long)]
+    pub models_dir: Option<PathBuf>,
+    /// The ONNX Runtime library (libonnxruntime.so) or its directory (default: ORT_DYLIB_PATH, else the
+    /// models directory).
+    #[arg(long)]
+    pub ort_library: Option<PathBuf>,
+    /// `cpu`, `cuda[:N]` or `tensorrt[:N]` (GPU providers need an ONNX Runtime built with them).
+    #[arg(long, default_value = "cpu")]
+    pub execution_provider: String,
+    /// Threads ONNX Runtime may use inside one model run.
+    #[arg(long, default_value_t = 1)]
+    pub threads: usize,
+}
+
+#[derive(Debug, Args)]
+pub struct LandmarksArgs {
+    /// Images to look at (PNG or JPEG).
+    #[arg(required = true)]
+    pub images: Vec<PathBuf>,
+    /// One JSON object per image (JSON Lines) instead of text.
+    #[arg(long)]
+    pub json: bool,
+    /// Write `<name>.landmarks.png` overlays into this directory (created).
+    #[arg(long)]
+    pub overlay: Option<PathBuf>,
+    #[command(flatten)]
+    pub inference: InferenceArgs,
 }
 
 /// Which backend to open and how.

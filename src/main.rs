@@ -36,6 +36,7 @@ fn main() -> ExitCode {
         Some(Command::Bench(args)) => commands::bench::bench(args).map(|()| false),
         Some(Command::Bake(args)) => commands::bake::bake(args).map(|()| false),
         Some(Command::Snapshot(args)) => commands::snapshot::snapshot(args).map(|()| false),
+        Some(Command::Landmarks(args)) => commands::landmarks::landmarks(args).map(|()| false),
     };
     match result {
         Ok(false) => ExitCode::from(EXIT_OK),

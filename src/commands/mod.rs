@@ -7,6 +7,7 @@ pub mod bench_retarget;
 pub mod export_frames;
 pub mod import_frames;
 pub mod inspect;
+pub mod landmarks;
 pub mod record;
 pub mod run;
 pub mod snapshot;
@@ -54,4 +55,16 @@ pub fn devices() -> anyhow::Result<()> {
 /// Creates `dir` (and parents) with a message that names it.
 pub fn create_dir(dir: &Path) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create directory {}", dir.display()))
+}
+
+/// The inference runtime the command line asks for.
+pub fn open_runtime(args: &crate::cli::InferenceArgs) -> anyhow::Result<crate::inference::Runtime> {
+    let provider = args.execution_provider.parse().map_err(anyhow::Error::msg)?;
+    let config = crate::inference::RuntimeConfig {
+        library: args.ort_library.clone(),
+        models_dir: args.models_dir.clone().unwrap_or_else(crate::inference::default_models_dir),
+        provider,
+        intra_threads: args.threads.max(1),
+    };
+    Ok(crate::inference::Runtime::new(config)?)
 }
