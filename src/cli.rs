@@ -153,6 +153,14 @@ pub struct ExportFramesArgs {
     /// Capture index range `a..b` (end exclusive), `a..` or a single index.
     #[arg(long)]
     pub frames: Option<String>,
+    /// Also run the face front-end and write each frame's aligned crop, normalised depth and landmarks.
+    #[arg(long)]
+    pub aligned: bool,
+    /// Side of the aligned crop in pixels (the network's input size).
+    #[arg(long, default_value_t = 256)]
+    pub size: u32,
+    #[command(flatten)]
+    pub inference: InferenceArgs,
 }
 
 #[derive(Debug, Args)]

@@ -6,6 +6,7 @@ use std::path::Path;
 use anyhow::{bail, Context};
 use vfa_backend::calibration::DepthToColor;
 
+use super::export_aligned::AlignedExport;
 use crate::cli::ExportFramesArgs;
 use crate::color::{ColorDecoder, RgbImage};
 use crate::viz::{colorize_depth, write_gray16_png, write_rgb_png, DepthRange};
@@ -40,6 +41,7 @@ pub fn export_frames(args: &ExportFramesArgs) -> anyhow::Result<()> {
             None
         }
     };
+    let mut aligned = if args.aligned { Some(AlignedExport::new(args, &calibration)?) } else { None };
     let decoder = ColorDecoder::new();
     let mut rgb = RgbImage::default();
     let mut written = 0usize;
@@ -64,8 +66,15 @@ pub fn export_frames(args: &ExportFramesArgs) -> anyhow::Result<()> {
                 Err(e) => log::warn!("capture {index}: colour not decoded: {e}"),
             }
         }
-        if let Some(depth) = &capture.depth {
-            let Some(values) = depth.as_u16() else { bail!("capture {index}: depth image is not 16-bit") };
+        let depth_values = match &capture.depth {
+            Some(depth) => Some(depth.as_u16().with_context(|| format!("capture {index}: depth image is not 16-bit"))?),
+            None => None,
+        };
+        if let (Some(export), true) = (aligned.as_mut(), have_color) {
+            let timestamp = capture.color.as_ref().map_or(0, |c| c.timestamp.device_ns);
+            written += export.write(&stem, index, timestamp, &rgb, depth_values.as_deref())?;
+        }
+        if let (Some(depth), Some(values)) = (&capture.depth, depth_values) {
             let range_mm = DepthRange::from_percentiles(&values);
             let colored = colorize_depth(&values, range_mm);
             write_rgb_png(&with_suffix(&stem, "depth.png"), depth.width, depth.height, &colored)?;
@@ -88,11 +97,14 @@ pub fn export_frames(args: &ExportFramesArgs) -> anyhow::Result<()> {
         }
         index += 1;
     }
+    if let Some(export) = &aligned {
+        println!("{}", export.summary());
+    }
     println!("wrote {written} PNGs to {}", args.out.display());
     Ok(())
 }
 
-fn with_suffix(stem: &Path, suffix: &str) -> std::path::PathBuf {
+pub(crate) fn with_suffix(stem: &Path, suffix: &str) -> std::path::PathBuf {
     let mut name = stem.as_os_str().to_owned();
     name.push("_");
     name.push(suffix);

@@ -8,4 +8,6 @@ pub enum FaceError {
     EmptyImage,
     #[error("face model output: {0}")]
     Model(String),
+    #[error("depth for alignment: {0}")]
+    Depth(String),
 }

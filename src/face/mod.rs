@@ -4,6 +4,7 @@
 //! post-processing around them (anchors, NMS, regions of interest, landmark subsets) is ours and follows
 //! MediaPipe's graphs, so results match MediaPipe's own pipeline.
 
+mod align;
 mod anchors;
 mod blendshapes;
 mod crop;
@@ -16,6 +17,7 @@ pub mod overlay;
 mod roi;
 mod tracker;
 
+pub use align::{AlignParams, Aligner};
 pub use anchors::{face_detector_anchors, DETECTOR_INPUT_SIZE};
 pub use blendshapes::{
     blendshape_input, BlendshapeModel, Blendshapes, BLENDSHAPE_COUNT, BLENDSHAPE_LANDMARKS, BLENDSHAPE_NAMES,
