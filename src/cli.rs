@@ -44,6 +44,29 @@ pub enum Command {
     Snapshot(SnapshotArgs),
     /// Find the face in still images (PNG/JPEG): box, score, 478 landmarks and 52 blendshape scores.
     Landmarks(LandmarksArgs),
+    /// Find an avatar's controllers: the face landmarker on its source render, landmarks bound to vertices.
+    Controllers(ControllersArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct ControllersArgs {
+    /// The avatar mesh (.obj, .gltf or .glb).
+    #[arg(long)]
+    pub avatar: PathBuf,
+    /// Render size of the source image (square).
+    #[arg(long, default_value_t = 256)]
+    pub size: u32,
+    /// The controller file to write (docs/controllers.md), for `vfad bake --controllers`.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Also write the render with kept (green) and rejected (red) landmarks.
+    #[arg(long)]
+    pub overlay: Option<PathBuf>,
+    /// Print the report as JSON (every rejected landmark with its reason).
+    #[arg(long)]
+    pub json: bool,
+    #[command(flatten)]
+    pub inference: InferenceArgs,
 }
 
 /// Where the inference runtime and models are and how they run (every command that runs a model).

@@ -37,6 +37,7 @@ fn main() -> ExitCode {
         Some(Command::Bake(args)) => commands::bake::bake(args).map(|()| false),
         Some(Command::Snapshot(args)) => commands::snapshot::snapshot(args).map(|()| false),
         Some(Command::Landmarks(args)) => commands::landmarks::landmarks(args).map(|()| false),
+        Some(Command::Controllers(args)) => commands::controllers::controllers(args).map(|()| false),
     };
     match result {
         Ok(false) => ExitCode::from(EXIT_OK),

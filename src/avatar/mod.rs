@@ -4,6 +4,7 @@
 pub mod bake;
 pub mod cache;
 pub mod controllers;
+pub mod landmark_controllers;
 pub mod rig;
 pub mod sampling;
 pub mod smoothing;

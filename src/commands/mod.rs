@@ -4,6 +4,7 @@ pub mod bake;
 pub mod bench;
 pub mod bench_bake;
 pub mod bench_retarget;
+pub mod controllers;
 pub mod export_aligned;
 pub mod export_frames;
 pub mod import_frames;
