@@ -217,13 +217,17 @@ pub struct ImportFramesArgs {
 #[derive(Debug, Args)]
 pub struct BenchArgs {
     /// What to time: `decode`, `retarget` (per-frame retarget time on 10 k / 100 k-vertex synthetic
-    /// rigs and the oracle error table on the canonical face), or `bake` (468 controllers on 10 k /
-    /// 100 k-vertex meshes beside potpourri3d).
+    /// rigs and the oracle error table on the canonical face), `bake` (468 controllers on 10 k /
+    /// 100 k-vertex meshes beside potpourri3d) or `face` (detection, landmarks, blendshapes and alignment
+    /// per frame, beside onnxruntime-python on the same graphs and inputs).
     #[arg(default_value = "decode")]
     pub what: String,
     /// Iterations per measurement.
     #[arg(long, default_value_t = 50)]
     pub iterations: u32,
+    /// Runtime and models for `face` (also `--threads`, the intra-op threads of each model run).
+    #[command(flatten)]
+    pub inference: InferenceArgs,
 }
 
 #[derive(Debug, Args)]

@@ -41,7 +41,7 @@ pub fn synthetic_jpeg(width: u32, height: u32) -> Vec<u8> {
     jpeg
 }
 
-fn time_ms(iterations: u32, mut f: impl FnMut()) -> (f64, f64) {
+pub(crate) fn time_ms(iterations: u32, mut f: impl FnMut()) -> (f64, f64) {
     f(); // warm-up
     let mut samples: Vec<f64> = (0..iterations)
         .map(|_| {
@@ -59,7 +59,8 @@ pub fn bench(args: &BenchArgs) -> anyhow::Result<()> {
         "decode" => bench_decode(args.iterations.max(1)),
         "retarget" => super::bench_retarget::bench_retarget(args.iterations.max(1)),
         "bake" => super::bench_bake::bench_bake(),
-        other => bail!("unknown benchmark `{other}`: expected `decode`, `retarget` or `bake`"),
+        "face" => super::bench_face::bench_face(args.iterations.max(1), &args.inference),
+        other => bail!("unknown benchmark `{other}`: expected `decode`, `retarget`, `bake` or `face`"),
     }
 }
 

@@ -3,6 +3,7 @@
 pub mod bake;
 pub mod bench;
 pub mod bench_bake;
+pub mod bench_face;
 pub mod bench_retarget;
 pub mod controllers;
 pub mod export_aligned;
