@@ -22,7 +22,19 @@ fn init_logging(verbose: u8) {
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or(default)).format_timestamp_millis().init();
 }
 
+/// Rust ignores SIGPIPE, so `vfad landmarks … | head` would panic on the first print after `head` exits.
+/// A command-line tool should end quietly instead, as `cat` does: restore the default action.
+#[allow(unsafe_code)]
+fn die_quietly_on_closed_pipe() {
+    // SAFETY: called first thing in main, before any thread exists; `signal` with SIG_DFL has no other
+    // preconditions.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 fn main() -> ExitCode {
+    die_quietly_on_closed_pipe();
     let cli = Cli::parse();
     init_logging(cli.verbose);
     let result = match &cli.command {
