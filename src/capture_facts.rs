@@ -58,6 +58,12 @@ pub struct CaptureFactsStage {
 }
 
 impl CaptureFactsStage {
+    /// The colour image [`CaptureFactsStage::process`] decoded for this capture, for the stages after it;
+    /// `None` when the capture had no colour or it did not decode.
+    pub fn decoded_color(&self, facts: &CaptureFacts) -> Option<&RgbImage> {
+        facts.color.as_ref().and_then(|c| c.mean_rgb).map(|_| &self.rgb)
+    }
+
     pub fn process(&mut self, index: u64, capture: &Capture) -> CaptureFacts {
         let started = Instant::now();
         let mut color_error = None;

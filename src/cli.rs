@@ -133,6 +133,12 @@ pub struct RunArgs {
     /// Print one JSON object per capture and a JSON summary instead of text.
     #[arg(long)]
     pub json: bool,
+    /// The face front-end: `auto` runs it when the models are installed (and says so when not), `on`
+    /// fails without them, `off` skips it.
+    #[arg(long, default_value = "auto", value_parser = ["auto", "on", "off"])]
+    pub face: String,
+    #[command(flatten)]
+    pub inference: InferenceArgs,
 }
 
 #[derive(Debug, Args)]

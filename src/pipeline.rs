@@ -15,6 +15,7 @@ use ringbuf::HeapRb;
 use vfa_backend::{Backend, BackendError, Capture, DEFAULT_CAPTURE_TIMEOUT};
 
 use crate::capture_facts::{CaptureFacts, CaptureFactsStage};
+use crate::color::RgbImage;
 
 #[derive(Debug, Clone)]
 pub struct RunOptions {
@@ -58,7 +59,7 @@ enum CaptureEvent {
 pub fn run(
     mut backend: Box<dyn Backend>,
     options: &RunOptions,
-    mut on_facts: impl FnMut(&CaptureFacts),
+    mut on_facts: impl FnMut(&CaptureFacts, &Capture, Option<&RgbImage>),
 ) -> Result<RunSummary, BackendError> {
     let started = Instant::now();
     backend.start()?;
@@ -158,7 +159,7 @@ pub fn run(
             }
             process_ms_total += facts.process_ms;
             summary.captures_processed += 1;
-            on_facts(&facts);
+            on_facts(&facts, &capture, stage.decoded_color(&facts));
             if options.max_captures.is_some_and(|max| summary.captures_processed >= max) {
                 break;
             }

@@ -7,6 +7,7 @@ use anyhow::Context;
 
 use crate::capture_facts::CaptureFacts;
 use crate::cli::RunArgs;
+use crate::face::{AlignParams, FaceFacts, FaceStage};
 use crate::pipeline::{self, RunOptions, RunSummary};
 
 pub fn run(args: &RunArgs) -> anyhow::Result<RunSummary> {
@@ -38,14 +39,28 @@ pub fn run(args: &RunArgs) -> anyhow::Result<RunSummary> {
         shutdown,
         ..RunOptions::default()
     };
+    let mut face = open_face_stage(args, backend.calibration())?;
     let json = args.json;
-    let summary = pipeline::run(backend, &options, |facts| {
+    let summary = pipeline::run(backend, &options, |facts, capture, rgb| {
+        let face_facts = face.as_mut().map(|stage| stage.process(facts.index, capture, rgb));
         if json {
-            println!("{}", serde_json::to_string(facts).unwrap_or_default());
+            let mut value = serde_json::to_value(facts).unwrap_or_default();
+            if let (Some(object), Some(f)) = (value.as_object_mut(), &face_facts) {
+                object.insert("face".into(), serde_json::to_value(f).unwrap_or_default());
+            }
+            println!("{value}");
         } else {
-            println!("{}", describe(facts));
+            let mut line = describe(facts);
+            if let Some(f) = &face_facts {
+                line += &describe_face(f);
+            }
+            println!("{line}");
         }
     })?;
+    if let (Some(stage), false) = (&face, json) {
+        let (frames, faces, mean_ms) = stage.totals();
+        println!("face: found in {faces} of {frames} frames, mean {mean_ms:.2} ms/frame");
+    }
     if json {
         println!("{}", serde_json::json!({ "summary": summary }));
     } else {
@@ -61,6 +76,45 @@ pub fn run(args: &RunArgs) -> anyhow::Result<RunSummary> {
         );
     }
     Ok(summary)
+}
+
+/// The face stage, as `--face` asks: `auto` runs without it (saying why) when the runtime or models are
+/// missing, `on` makes that an error.
+fn open_face_stage(args: &RunArgs, calibration: &vfa_backend::Calibration) -> anyhow::Result<Option<FaceStage>> {
+    if args.face == "off" {
+        return Ok(None);
+    }
+    let opened = super::open_runtime(&args.inference)
+        .and_then(|runtime| Ok(FaceStage::new(&runtime, calibration, AlignParams::default())?));
+    match opened {
+        Ok(stage) => Ok(Some(stage)),
+        Err(e) if args.face == "auto" => {
+            eprintln!("vfad: face front-end off: {e:#} (run scripts/setup-models, or pass --face off)");
+            Ok(None)
+        }
+        Err(e) => Err(e.context("--face on")),
+    }
+}
+
+fn describe_face(f: &FaceFacts) -> String {
+    if let Some(e) = &f.error {
+        return format!(" | face: not aligned ({e})");
+    }
+    let mut text = if f.face_found { " | face".to_string() } else { " | no face".to_string() };
+    if let Some([x, y, side]) = f.crop {
+        text += &format!(" crop ({x:.0},{y:.0}) {side:.0}px");
+    }
+    if let Some([near, far]) = f.depth_window_mm {
+        text += &format!(" depth {near:.0}-{far:.0}mm fg {:.0}%", 100.0 * f.foreground);
+    }
+    if f.locked_here {
+        text += " LOCKED";
+    }
+    if !f.top_blendshapes.is_empty() {
+        let top: Vec<String> = f.top_blendshapes.iter().map(|(n, s)| format!("{n} {s:.2}")).collect();
+        text += &format!(" [{}]", top.join(", "));
+    }
+    text + &format!(" {:.1}ms", f.align_ms)
 }
 
 /// One human line per capture.

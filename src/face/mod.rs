@@ -15,6 +15,7 @@ pub mod landmarks;
 mod nms;
 pub mod overlay;
 mod roi;
+mod stage;
 mod tracker;
 
 pub use align::{AlignParams, Aligner};
@@ -35,3 +36,4 @@ pub use landmarker::{
 };
 pub use roi::{roi_from_detection, roi_from_landmarks, ROI_SCALE};
 pub use tracker::{find_face, FaceModelFiles, FaceModels, FaceObservation, FaceTracker, StillResult, MIN_PRESENCE};
+pub use stage::{FaceFacts, FaceStage};
