@@ -92,6 +92,7 @@ pub fn sample_rect(
             None => [0.0; 3],
         }
     };
+    let row_len = w as usize * 3;
     for v in 0..size {
         let row_start = origin + dv * v as f32;
         for u in 0..size {
@@ -100,15 +101,28 @@ pub fn sample_rect(
             let (x0, y0) = (p.x.floor(), p.y.floor());
             let (fx, fy) = (p.x - x0, p.y - y0);
             let (x0, y0) = (x0 as i64, y0 as i64);
+            let o = 3 * (v * size + u);
+            let Some(px) = out.get_mut(o..o + 3) else { continue };
+            // Fast path, the common case: all four taps inside the image, read straight from the rows.
+            if x0 >= 0 && y0 >= 0 && x0 + 1 < w && y0 + 1 < h {
+                let i = y0 as usize * row_len + x0 as usize * 3;
+                if let (Some(top), Some(bottom)) = (image.data.get(i..i + 6), image.data.get(i + row_len..i + row_len + 6)) {
+                    for ch in 0..3 {
+                        let t = f32::from(top[ch]) + (f32::from(top[ch + 3]) - f32::from(top[ch])) * fx;
+                        let b = f32::from(bottom[ch]) + (f32::from(bottom[ch + 3]) - f32::from(bottom[ch])) * fx;
+                        px[ch] = (t + (b - t) * fy) * scale + offset;
+                    }
+                    continue;
+                }
+            }
             let a = fetch(x0, y0);
             let b = fetch(x0 + 1, y0);
             let c = fetch(x0, y0 + 1);
             let d = fetch(x0 + 1, y0 + 1);
-            let o = 3 * (v * size + u);
             for ch in 0..3 {
                 let top = a[ch] + (b[ch] - a[ch]) * fx;
                 let bottom = c[ch] + (d[ch] - c[ch]) * fx;
-                out[o + ch] = (top + (bottom - top) * fy) * scale + offset;
+                px[ch] = (top + (bottom - top) * fy) * scale + offset;
             }
         }
     }
