@@ -4,11 +4,13 @@
 //!
 //! Each registration is timed twice in the same run: `fast` is [`DepthToColor::register_into`], `reference`
 //! the original implementation kept behind the hidden [`DepthToColor::register_reference`], on the same
-//! inputs, so the before/after figure comes from one machine state. Two depth images: a synthetic face in
+//! inputs, so the before/after figure comes from one machine state. `region_400x400` and `region_256x256`
+//! are [`DepthToColor::register_region_into`] for a face-crop-sized window around the colour centre, in
+//! the same run as the full-frame figures. Two depth images: a synthetic face in
 //! front of a wall (every pixel valid) and the real frame of the pyk4a recording (76 % valid).
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use vfa_backend::calibration::{ColorResolution, DepthMode, DepthToColor};
+use vfa_backend::calibration::{ColorRegion, ColorResolution, DepthMode, DepthToColor};
 use vfa_backend::Calibration;
 
 const CALIBRATION: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data/k4a/pyk4a-recording/calibration.json");
@@ -55,6 +57,13 @@ fn benches(c: &mut Criterion) {
         let mut group = c.benchmark_group(format!("register_nfov_unbinned_to_720p/{name}"));
         group.bench_function("fast", |b| b.iter(|| registration.register_into(depth, &mut out).expect("registers")));
         group.bench_function("reference", |b| b.iter(|| registration.register_reference(depth, &mut out).expect("registers")));
+        let (color_width, color_height) = registration.color_size();
+        for side in [400, 256] {
+            let region = ColorRegion { x0: (color_width - side) / 2, y0: (color_height - side) / 2, width: side, height: side };
+            group.bench_function(format!("region_{side}x{side}"), |b| {
+                b.iter(|| registration.register_region_into(depth, region, &mut out).expect("registers"))
+            });
+        }
         group.finish();
     }
     let mut cloud = Vec::new();

@@ -20,7 +20,7 @@ pub use json::{
     LOCATION_DEPTH, SENSOR_TYPE_ACCEL, SENSOR_TYPE_GYRO,
 };
 pub use modes::ModeGeometry;
-pub use registration::{DepthToColor, RayTable};
+pub use registration::{ColorRegion, DepthToColor, RayTable};
 pub use types::{
     CalibrationError, CameraCalibration, CameraId, ColorResolution, DepthMode, DistortionModel, Extrinsics, Intrinsics,
 };

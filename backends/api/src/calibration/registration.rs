@@ -3,13 +3,21 @@
 //! becomes a 3D point (ray × depth), moves into the colour frame and is projected; each 2×2 block of depth
 //! pixels is drawn as two triangles into the colour image with a z-buffer so the nearest surface wins.
 //!
-//! The per-frame path is tuned for the face front-end's budget (≈1.5× faster than the original, kept as
+//! The per-frame path is tuned for the face front-end's budget (≈2.5× faster than the original, kept as
 //! `reference`): a whole row of depth pixels is projected at once with a branch-free f32 lens model the
 //! compiler vectorises (the f64 `Projector` differs from it by < 1e-3 px on the real calibration, see
-//! the tests), and a quad whose triangles cover at most 2×2 colour pixel centres (the usual case at 720p)
-//! is rasterised over that fixed window without per-pixel branches. The triangle arithmetic (bounding
-//! boxes, edge functions, tolerances, z interpolation and rounding) is the original's operation for
-//! operation, so for the same vertices the output is identical.
+//! the tests), and the quads between two rows are decided in one branch-free pass the compiler also
+//! vectorises, across quads: a quad whose triangles cover at most 2×2 colour pixel centres (the usual
+//! case at 720p) gets the nearest depth at each of those 4 centres, then a plain pass writes them
+//! (larger quads take the general per-triangle path). The triangle arithmetic (bounding boxes, edge
+//! functions, tolerances, z interpolation and rounding) is the original's operation for operation, so
+//! for the same vertices the output is identical.
+//!
+//! [`DepthToColor::register_region_into`] registers only a window of the colour image (a face crop):
+//! all depth pixels are still projected, but a row pair whose vertices all land above or below the
+//! window, and the quads of a row left or right of it, are not rasterised. Every pixel's value is a min
+//! over the triangles covering it, each judged on its own, so clipping to the window gives exactly the
+//! full frame's values there.
 
 mod reference;
 
@@ -130,6 +138,34 @@ struct RowScratch {
     u: Vec<f32>,
     v: Vec<f32>,
     z_mm: Vec<f32>,
+    /// Per pixel of the two rows, where it lies against the output window (see [`side_codes`]).
+    sides: Vec<u32>,
+    quads: QuadScratch,
+}
+
+/// What the branch-free pass over one row pair decided for each quad, structure-of-arrays so that pass
+/// vectorises across quads; the write pass then only applies it.
+#[derive(Debug, Default)]
+struct QuadScratch {
+    /// Per pixel centre of the quad's 2×2 window (left-to-right, top-to-bottom): the nearest drawn depth
+    /// in the "depth − 1" encoding, [`NO_DEPTH_MINUS_1`] where nothing is drawn.
+    z_minus_1: [Vec<u16>; 4],
+    /// The window's top-left pixel centre; the output window's origin where nothing is drawn.
+    x0: Vec<u32>,
+    y0: Vec<u32>,
+    /// 1 when the quad's pixel-centre box is larger than 2×2 and the general path must draw it.
+    general: Vec<u8>,
+}
+
+impl QuadScratch {
+    fn resize(&mut self, n: usize) {
+        for lane in &mut self.z_minus_1 {
+            lane.resize(n, NO_DEPTH_MINUS_1);
+        }
+        self.x0.resize(n, 0);
+        self.y0.resize(n, 0);
+        self.general.resize(n, 0);
+    }
 }
 
 /// One projected depth pixel: colour pixel (u, v) and colour-frame z.
@@ -151,6 +187,54 @@ struct Setup {
     x1: usize,
     y0: usize,
     y1: usize,
+}
+
+/// A window of the colour image in colour pixels: columns `x0..x0 + width`, rows `y0..y0 + height`.
+/// [`DepthToColor::register_region_into`] requires it to be non-empty and inside the colour image;
+/// [`ColorRegion::clamped`] cuts a crop that may stick out (a face near the frame edge) down to that.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct ColorRegion {
+    pub x0: u32,
+    pub y0: u32,
+    pub width: u32,
+    pub height: u32,
+}
+
+impl ColorRegion {
+    /// The part of this region inside a `color_width`×`color_height` image, or `None` when nothing is.
+    pub fn clamped(self, color_width: u32, color_height: u32) -> Option<ColorRegion> {
+        let x1 = (u64::from(self.x0) + u64::from(self.width)).min(u64::from(color_width));
+        let y1 = (u64::from(self.y0) + u64::from(self.height)).min(u64::from(color_height));
+        let (x0, y0) = (u64::from(self.x0), u64::from(self.y0));
+        if x0 >= x1 || y0 >= y1 {
+            return None;
+        }
+        // x1 ≤ color_width and y1 ≤ color_height, so the differences fit in u32.
+        Some(ColorRegion { x0: self.x0, y0: self.y0, width: (x1 - x0) as u32, height: (y1 - y0) as u32 })
+    }
+}
+
+/// The part of the colour image being rasterised, half-open in colour pixels; the output buffer holds
+/// exactly it, row-major with stride `x1 - x0`. The full frame is `0..width × 0..height`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Window {
+    x0: usize,
+    x1: usize,
+    y0: usize,
+    y1: usize,
+}
+
+impl Window {
+    #[inline(always)]
+    fn stride(&self) -> usize {
+        self.x1 - self.x0
+    }
+
+    /// Index of colour pixel (x, y) in the window's buffer; (x, y) must not lie left of or above it.
+    #[inline(always)]
+    fn index(&self, x: usize, y: usize) -> usize {
+        (y - self.y0) * self.stride() + (x - self.x0)
+    }
 }
 
 /// Registers depth images into the colour camera and makes point clouds, for one calibration.
@@ -227,13 +311,51 @@ impl DepthToColor {
         let (cw, ch) = (self.color.width as usize, self.color.height as usize);
         out.clear();
         out.resize(cw * ch, 0);
-        match self.scratch.try_lock() {
-            Ok(mut rows) => self.rasterise(depth_mm, out, &mut rows),
-            Err(TryLockError::Poisoned(poisoned)) => self.rasterise(depth_mm, out, &mut poisoned.into_inner()),
-            // Another thread is registering with this instance; use a private buffer rather than wait.
-            Err(TryLockError::WouldBlock) => self.rasterise(depth_mm, out, &mut RowScratch::default()),
-        }
+        self.rasterise_with_scratch(depth_mm, out, Window { x0: 0, x1: cw, y0: 0, y1: ch });
         Ok(())
+    }
+
+    /// The `region` of what [`DepthToColor::register_into`] would produce, into `out` (resized to
+    /// `region.width × region.height`, row-major; 0 = no depth), bit for bit the same values. Every depth
+    /// pixel is still projected, but depth rows and columns whose quads cannot reach the region are not
+    /// rasterised, so the cost falls with the region's share of the frame. The region must be non-empty
+    /// and inside the colour image (see [`ColorRegion::clamped`]).
+    pub fn register_region_into(
+        &self,
+        depth_mm: &[u16],
+        region: ColorRegion,
+        out: &mut Vec<u16>,
+    ) -> Result<(), CalibrationError> {
+        self.rays.check_len("depth image", depth_mm.len())?;
+        let window = self.region_window(region)?;
+        out.clear();
+        out.resize(window.stride() * (window.y1 - window.y0), 0);
+        self.rasterise_with_scratch(depth_mm, out, window);
+        Ok(())
+    }
+
+    /// `region` as a window, or an error naming it and the colour size when it is empty or not inside.
+    fn region_window(&self, region: ColorRegion) -> Result<Window, CalibrationError> {
+        let (cw, ch) = (u64::from(self.color.width), u64::from(self.color.height));
+        let x1 = u64::from(region.x0) + u64::from(region.width);
+        let y1 = u64::from(region.y0) + u64::from(region.height);
+        if region.width == 0 || region.height == 0 || x1 > cw || y1 > ch {
+            return Err(CalibrationError::InvalidArgument(format!(
+                "colour region {}×{} at ({}, {}) must be non-empty and inside the {cw}×{ch} colour image",
+                region.width, region.height, region.x0, region.y0
+            )));
+        }
+        // Both ends are ≤ the colour size, a u32, so they fit in usize.
+        Ok(Window { x0: region.x0 as usize, x1: x1 as usize, y0: region.y0 as usize, y1: y1 as usize })
+    }
+
+    fn rasterise_with_scratch(&self, depth_mm: &[u16], out: &mut [u16], window: Window) {
+        match self.scratch.try_lock() {
+            Ok(mut rows) => self.rasterise(depth_mm, out, &mut rows, window),
+            Err(TryLockError::Poisoned(poisoned)) => self.rasterise(depth_mm, out, &mut poisoned.into_inner(), window),
+            // Another thread is registering with this instance; use a private buffer rather than wait.
+            Err(TryLockError::WouldBlock) => self.rasterise(depth_mm, out, &mut RowScratch::default(), window),
+        }
     }
 
     /// The original (pre-optimisation) registration, for the agreement tests and the benchmark's
@@ -264,22 +386,36 @@ impl DepthToColor {
     }
 
     /// Walk the depth image a row at a time: project the row, then draw the quads between it and the
-    /// previous one.
-    fn rasterise(&self, depth_mm: &[u16], out: &mut [u16], scratch: &mut RowScratch) {
+    /// previous one into `window` (`out` holds exactly the window). A pair of rows whose valid vertices'
+    /// colour rows all lie above or all below the window is not drawn: every quad's pixel span would be
+    /// empty (the test is the per-quad one of `pixel_span_in`, with the same widening, over the rows).
+    fn rasterise(&self, depth_mm: &[u16], out: &mut [u16], scratch: &mut RowScratch, window: Window) {
         let width = self.rays.width as usize;
-        for buffer in [&mut scratch.u, &mut scratch.v, &mut scratch.z_mm] {
+        let RowScratch { u, v, z_mm, sides, quads } = scratch;
+        for buffer in [&mut *u, &mut *v, &mut *z_mm] {
             buffer.clear();
             buffer.resize(2 * width, 0.0);
         }
-        let (mut prev_u, mut cur_u) = scratch.u.split_at_mut(width);
-        let (mut prev_v, mut cur_v) = scratch.v.split_at_mut(width);
-        let (mut prev_z, mut cur_z) = scratch.z_mm.split_at_mut(width);
+        sides.clear();
+        sides.resize(2 * width, 0);
+        let (mut prev_u, mut cur_u) = u.split_at_mut(width);
+        let (mut prev_v, mut cur_v) = v.split_at_mut(width);
+        let (mut prev_z, mut cur_z) = z_mm.split_at_mut(width);
+        let (mut prev_sides, mut cur_sides) = sides.split_at_mut(width);
         let mut rows = self.rays.rays.chunks_exact(width).zip(depth_mm.chunks_exact(width));
         let Some((rays, depth)) = rows.next() else { return };
         self.project_row(rays, depth, prev_u, prev_v, prev_z);
+        let mut prev_row_side = side_codes([&*prev_u, &*prev_v, &*prev_z], window, prev_sides);
         for (rays, depth) in rows {
             self.project_row(rays, depth, cur_u, cur_v, cur_z);
-            self.draw_row([&*prev_u, &*prev_v, &*prev_z], [&*cur_u, &*cur_v, &*cur_z], out);
+            let cur_row_side = side_codes([&*cur_u, &*cur_v, &*cur_z], window, cur_sides);
+            // A bit set in both: every valid vertex of both rows is above (or below) the window.
+            if prev_row_side & cur_row_side == 0 {
+                let rows = [&*prev_u, &*prev_v, &*prev_z, &*cur_u, &*cur_v, &*cur_z];
+                draw_row(rows, [&*prev_sides, &*cur_sides], out, window, quads);
+            }
+            prev_row_side = cur_row_side;
+            std::mem::swap(&mut prev_sides, &mut cur_sides);
             std::mem::swap(&mut prev_u, &mut cur_u);
             std::mem::swap(&mut prev_v, &mut cur_v);
             std::mem::swap(&mut prev_z, &mut cur_z);
@@ -324,141 +460,198 @@ impl DepthToColor {
         }
     }
 
-    /// Draw the quads between two projected rows. Corners in the order top-left, top-right, bottom-right,
-    /// bottom-left. All four valid: two triangles split along TL–BR; one invalid: the triangle of the other
-    /// three; more: nothing. A depth jump across the quad (libk4a's rule) draws nothing.
-    #[inline(never)]
-    fn draw_row(&self, prev: [&[f32]; 3], cur: [&[f32]; 3], out: &mut [u16]) {
-        let [pu, pv, pz] = prev;
-        let [cu, cv, cz] = cur;
-        let width = pz.len().min(pu.len()).min(pv.len()).min(cz.len()).min(cu.len()).min(cv.len());
-        let (pu, pv, pz, cu, cv, cz) = (&pu[..width], &pv[..width], &pz[..width], &cu[..width], &cv[..width], &cz[..width]);
-        for x in 1..width {
-            let valid = [pz[x - 1] > 0.0, pz[x] > 0.0, cz[x] > 0.0, cz[x - 1] > 0.0];
-            let valid_count = valid.iter().filter(|&&ok| ok).count();
-            if valid_count < 3 {
-                continue;
+}
+
+/// Draw the quads between two projected rows into `window`. Corners in the order top-left, top-right,
+/// bottom-right, bottom-left. All four valid: two triangles split along TL–BR; one invalid: the triangle
+/// of the other three; more: nothing. A depth jump across the quad (libk4a's rule) draws nothing.
+///
+/// Only the quads from the first to the last whose valid corners are not all left or all right of the
+/// window (`sides`, see [`side_codes`]) are visited: the others would be rejected by their empty span.
+/// They are done in two passes: [`classify_quads`] decides every quad without branches, so it runs
+/// several quads per SIMD instruction, and the write pass applies the decisions (a ≤ 2×2 window of
+/// min-writes each, the general path for the rare larger quad).
+#[inline(never)]
+fn draw_row(rows: [&[f32]; 6], sides: [&[u32]; 2], out: &mut [u16], window: Window, quads: &mut QuadScratch) {
+    let width = rows.iter().map(|r| r.len()).chain(sides.iter().map(|s| s.len())).min().unwrap_or(0);
+    let [pu, pv, pz, cu, cv, cz] = rows.map(|r| &r[..width]);
+    let [ps, cs] = sides.map(|s| &s[..width]);
+    // A bit set in all four corners' codes: every valid corner is on that side (or none is valid).
+    let may_reach = |x: usize| ps[x - 1] & ps[x] & cs[x - 1] & cs[x] == 0;
+    let Some(first) = (1..width).find(|&x| may_reach(x)) else { return };
+    let last = (first..width).rev().find(|&x| may_reach(x)).unwrap_or(first);
+    // Quad x has its left corners at x − 1 and its right corners at x.
+    let left = first - 1..last;
+    let right = first..last + 1;
+    let n = right.len();
+    quads.resize(n);
+    classify_quads(
+        [&pu[left.clone()], &pv[left.clone()], &pz[left.clone()], &cu[left.clone()], &cv[left.clone()], &cz[left]],
+        [&pu[right.clone()], &pv[right.clone()], &pz[right.clone()], &cu[right.clone()], &cv[right.clone()], &cz[right]],
+        window,
+        quads,
+    );
+    let QuadScratch { z_minus_1: [z00, z10, z01, z11], x0, y0, general } = quads;
+    let lanes = z00.iter().zip(z10.iter()).zip(z01.iter().zip(z11.iter())).zip(x0.iter().zip(y0.iter()));
+    for (i, (((&z00, &z10), (&z01, &z11)), (&x0, &y0))) in lanes.enumerate() {
+        let (x0, y0) = (x0 as usize, y0 as usize);
+        for (k, z_minus_1) in [z00, z10, z01, z11].into_iter().enumerate() {
+            // A lane past the window's right or bottom edge wraps to another pixel (or off the end), but
+            // it holds no depth and min() with "none" rewrites that pixel unchanged.
+            if let Some(slot) = out.get_mut(window.index(x0 + k % 2, y0 + k / 2)) {
+                *slot = slot.wrapping_sub(1).min(z_minus_1).wrapping_add(1);
             }
+        }
+        if general.get(i).is_some_and(|&g| g != 0) {
+            let x = first + i;
             let corners = [
                 Corner { u: pu[x - 1], v: pv[x - 1], z_mm: pz[x - 1] },
                 Corner { u: pu[x], v: pv[x], z_mm: pz[x] },
                 Corner { u: cu[x], v: cv[x], z_mm: cz[x] },
                 Corner { u: cu[x - 1], v: cv[x - 1], z_mm: cz[x - 1] },
             ];
-            let [tl, tr, br, bl] = corners;
-            let triangles = if valid_count == 4 {
-                [[tl, tr, br], [tl, br, bl]]
-            } else {
-                let mut three = [tl; 3];
-                let mut n = 0;
-                for (c, ok) in corners.iter().zip(valid) {
-                    if ok {
-                        three[n.min(2)] = *c;
-                        n += 1;
-                    }
+            let (triangles, count) = quad_triangles(corners);
+            for triangle in &triangles[..count] {
+                if let Some(setup) = setup_triangle(*triangle, window) {
+                    draw_triangle_box(&setup, window, out);
                 }
-                [three, three]
-            };
-            let used = if valid_count == 4 { &corners[..] } else { &triangles[0][..] };
-            let (mut z_min, mut z_max) = (f32::MAX, f32::MIN);
-            let (mut u_min, mut u_max, mut v_min, mut v_max) = (f32::MAX, f32::MIN, f32::MAX, f32::MIN);
-            for c in used {
-                (z_min, z_max) = (z_min.min(c.z_mm), z_max.max(c.z_mm));
-                (u_min, u_max) = (u_min.min(c.u), u_max.max(c.u));
-                (v_min, v_max) = (v_min.min(c.v), v_max.max(c.v));
             }
-            if z_max - z_min > SKIP_INTERPOLATION_RATIO * z_min {
-                continue;
-            }
-            // The union of the triangles' pixel-centre boxes (each triangle is still held to its own box).
-            let (x0, x1) = pixel_span(u_min - EDGE_TOLERANCE, u_max + EDGE_TOLERANCE, self.color.width);
-            let (y0, y1) = pixel_span(v_min - EDGE_TOLERANCE, v_max + EDGE_TOLERANCE, self.color.height);
-            if x0 >= x1 || y0 >= y1 {
-                continue;
-            }
-            let count = if valid_count == 4 { 2 } else { 1 };
-            if x1 - x0 > 2 || y1 - y0 > 2 {
-                for triangle in &triangles[..count] {
-                    if let Some(setup) = self.setup_triangle(*triangle) {
-                        draw_triangle_box(&setup, self.color.width as usize, out);
-                    }
-                }
-                continue;
-            }
-            self.draw_window(&triangles, count, [x0, x1, y0, y1], out);
         }
     }
+}
 
-    /// Rasterise `triangles[..count]` inside the ≤ 2×2 window of pixel centres `[x0, x1, y0, y1]` (the
-    /// union of their boxes): each triangle runs the original per-pixel test on the window's 4 centres as
-    /// 4 independent lanes, written as array loops the compiler turns into SIMD without branches. The
-    /// nearest depth is kept as the unrounded `z + 0.5`: rounding is monotone, so the minimum of rounded
-    /// values is the rounded minimum, and one conversion per pixel replaces one per lane.
-    #[inline(always)]
-    fn draw_window(&self, triangles: &[[Corner; 3]; 2], count: usize, [x0, x1, y0, y1]: [usize; 4], out: &mut [u16]) {
+/// The quad's triangles and how many to draw (2 when all corners are valid, 1 when three are): the
+/// first triangle is the first three valid corners in TL, TR, BR, BL order, the second TL–BR–BL. Written
+/// as selects so [`classify_quads`] vectorises; with fewer than three valid corners the result is unused.
+#[inline(always)]
+fn quad_triangles([tl, tr, br, bl]: [Corner; 4]) -> ([[Corner; 3]; 2], usize) {
+    let ok = [tl.z_mm > 0.0, tr.z_mm > 0.0, br.z_mm > 0.0, bl.z_mm > 0.0];
+    let all4 = ok[0] & ok[1] & ok[2] & ok[3];
+    // TL missing: TR BR BL; TR missing: TL BR BL; BR missing: TL TR BL; BL missing (or none): TL TR BR.
+    let a = if ok[0] { tl } else { tr };
+    let b = if ok[0] & ok[1] { tr } else { br };
+    let c = if all4 | !ok[3] { br } else { bl };
+    ([[a, b, c], [tl, br, bl]], if all4 { 2 } else { 1 })
+}
+
+/// [`pixel_span_in`] in i32 for the vectorised pass: the same operations (for the in-range values that
+/// decide anything, truncation to i32 and to u32 agree), wrapping where a rejected quad's garbage could
+/// overflow.
+#[inline(always)]
+fn pixel_span_lanes(lo: f32, hi: f32, start: f32, end: f32) -> (i32, i32) {
+    let nonempty = (hi >= start) & (lo < end);
+    let lo = lo.max(start);
+    let lo_floor = lo as i32;
+    let first = if (lo_floor as f32) < lo { lo_floor.wrapping_add(1) } else { lo_floor };
+    let last_plus_1 = (hi.min(end - 1.0) as i32).wrapping_add(1);
+    if nonempty { (first, last_plus_1) } else { (0, 0) }
+}
+
+/// One triangle's original per-pixel test on the 4 centres `px`, `py` of a 2×2 window (`wanted` false or
+/// a lane outside the window: no effect), folded into `nearest` (`z + 0.5`, ∞ for none).
+#[inline(always)]
+fn triangle_lanes([a, b, c]: [Corner; 3], wanted: bool, px: [f32; 4], py: [f32; 4], in_window: [bool; 4], nearest: &mut [f32; 4]) {
+    let (u_min, u_max) = (a.u.min(b.u).min(c.u), a.u.max(b.u).max(c.u));
+    let (v_min, v_max) = (a.v.min(b.v).min(c.v), a.v.max(b.v).max(c.v));
+    let area = edge(a, b, c.u, c.v);
+    // The original's per-triangle rejections: too large, degenerate.
+    let rejected = (u_max - u_min > MAX_TRIANGLE_SPAN_PX) | (v_max - v_min > MAX_TRIANGLE_SPAN_PX) | (area.abs() < 1e-12);
+    let wanted = wanted & !rejected;
+    let inv_area = 1.0 / area;
+    // The triangle's own box, as `pixel_span_in` would clip it (the 2×2 window lies in `window`).
+    let (box_u0, box_u1) = (u_min - EDGE_TOLERANCE, u_max + EDGE_TOLERANCE);
+    let (box_v0, box_v1) = (v_min - EDGE_TOLERANCE, v_max + EDGE_TOLERANCE);
+    for k in 0..4 {
+        let in_box = (px[k] >= box_u0) & (px[k] <= box_u1) & (py[k] >= box_v0) & (py[k] <= box_v1);
+        let wa = edge(b, c, px[k], py[k]) * inv_area;
+        let wb = edge(c, a, px[k], py[k]) * inv_area;
+        let wc = edge(a, b, px[k], py[k]) * inv_area;
+        let inside = !((wa < -EDGE_TOLERANCE) | (wb < -EDGE_TOLERANCE) | (wc < -EDGE_TOLERANCE));
+        let z_plus_half = wa * a.z_mm + wb * b.z_mm + wc * c.z_mm + 0.5;
+        // Below 1 it rounds to 0, "no depth", which never replaces anything (NaN fails too).
+        let hit = wanted & in_window[k] & in_box & inside & (z_plus_half >= 1.0);
+        nearest[k] = if hit { nearest[k].min(z_plus_half) } else { nearest[k] };
+    }
+}
+
+/// The branch-free pass: for quad i (left corners `left[..][i]`, right corners `right[..][i]`, each
+/// `[u_prev, v_prev, z_prev, u_cur, v_cur, z_cur]`) the rejections of libk4a's rasteriser (fewer than
+/// three valid corners, a depth jump, no pixel centre in the window), and for a quad whose pixel-centre
+/// box is at most 2×2 the original per-pixel test of each triangle on that box's 4 centres, reduced to
+/// the nearest depth per centre. The nearest depth is kept as the unrounded `z + 0.5`: rounding is
+/// monotone, so the minimum of rounded values is the rounded minimum. The arithmetic is the original's
+/// operation for operation (min/max are exact, so their order does not matter).
+#[inline(never)]
+fn classify_quads(left: [&[f32]; 6], right: [&[f32]; 6], window: Window, quads: &mut QuadScratch) {
+    let n = left.iter().chain(&right).map(|s| s.len()).min().unwrap_or(0).min(quads.x0.len());
+    let [lpu, lpv, lpz, lcu, lcv, lcz] = left.map(|s| &s[..n]);
+    let [rpu, rpv, rpz, rcu, rcv, rcz] = right.map(|s| &s[..n]);
+    let QuadScratch { z_minus_1: [z00, z10, z01, z11], x0: out_x0, y0: out_y0, general } = quads;
+    let (z00, z10, z01, z11) = (&mut z00[..n], &mut z10[..n], &mut z01[..n], &mut z11[..n]);
+    let (out_x0, out_y0, general) = (&mut out_x0[..n], &mut out_y0[..n], &mut general[..n]);
+    let (wx0, wx1, wy0, wy1) = (window.x0 as f32, window.x1 as f32, window.y0 as f32, window.y1 as f32);
+    for i in 0..n {
+        let tl = Corner { u: lpu[i], v: lpv[i], z_mm: lpz[i] };
+        let tr = Corner { u: rpu[i], v: rpv[i], z_mm: rpz[i] };
+        let br = Corner { u: rcu[i], v: rcv[i], z_mm: rcz[i] };
+        let bl = Corner { u: lcu[i], v: lcv[i], z_mm: lcz[i] };
+        let valid_count =
+            u32::from(tl.z_mm > 0.0) + u32::from(tr.z_mm > 0.0) + u32::from(br.z_mm > 0.0) + u32::from(bl.z_mm > 0.0);
+        let ([[a, b, c], second], count) = quad_triangles([tl, tr, br, bl]);
+        // The corners the quad uses: all four, or the first triangle's three (`d` repeats `a` then).
+        let d = if count == 2 { bl } else { a };
+        let z_min = a.z_mm.min(b.z_mm).min(c.z_mm).min(d.z_mm);
+        let z_max = a.z_mm.max(b.z_mm).max(c.z_mm).max(d.z_mm);
+        let (u_min, u_max) = (a.u.min(b.u).min(c.u).min(d.u), a.u.max(b.u).max(c.u).max(d.u));
+        let (v_min, v_max) = (a.v.min(b.v).min(c.v).min(d.v), a.v.max(b.v).max(c.v).max(d.v));
+        // The union of the triangles' pixel-centre boxes (each triangle is still held to its own box).
+        let (x0, x1) = pixel_span_lanes(u_min - EDGE_TOLERANCE, u_max + EDGE_TOLERANCE, wx0, wx1);
+        let (y0, y1) = pixel_span_lanes(v_min - EDGE_TOLERANCE, v_max + EDGE_TOLERANCE, wy0, wy1);
+        // libk4a's depth-jump rule, negated: with three valid (finite) corners `<=` is exactly `!(>)`.
+        let no_jump = z_max - z_min <= SKIP_INTERPOLATION_RATIO * z_min;
+        let drawn = (valid_count >= 3) & no_jump & (x0 < x1) & (y0 < y1);
+        let small = (x1.wrapping_sub(x0) <= 2) & (y1.wrapping_sub(y0) <= 2);
+        let windowed = drawn & small;
         let (fx, fy) = (x0 as f32, y0 as f32);
         let px = [fx, fx + 1.0, fx, fx + 1.0];
         let py = [fy, fy, fy + 1.0, fy + 1.0];
-        let in_window = [true, x0 + 1 < x1, y0 + 1 < y1, x0 + 1 < x1 && y0 + 1 < y1];
+        let in_window = [true, x0.wrapping_add(1) < x1, y0.wrapping_add(1) < y1, (x0.wrapping_add(1) < x1) & (y0.wrapping_add(1) < y1)];
         let mut nearest = [f32::INFINITY; 4];
-        for &[a, b, c] in &triangles[..count.min(2)] {
-            let (u_min, u_max) = (a.u.min(b.u).min(c.u), a.u.max(b.u).max(c.u));
-            let (v_min, v_max) = (a.v.min(b.v).min(c.v), a.v.max(b.v).max(c.v));
-            let area = edge(a, b, c.u, c.v);
-            // The original's per-triangle rejections: too large, degenerate.
-            if u_max - u_min > MAX_TRIANGLE_SPAN_PX || v_max - v_min > MAX_TRIANGLE_SPAN_PX || area.abs() < 1e-12 {
-                continue;
-            }
-            let inv_area = 1.0 / area;
-            // The triangle's own box, as `pixel_span` would clip it (the window already lies in the image).
-            let (box_u0, box_u1) = (u_min - EDGE_TOLERANCE, u_max + EDGE_TOLERANCE);
-            let (box_v0, box_v1) = (v_min - EDGE_TOLERANCE, v_max + EDGE_TOLERANCE);
-            for k in 0..4 {
-                let in_box = (px[k] >= box_u0) & (px[k] <= box_u1) & (py[k] >= box_v0) & (py[k] <= box_v1);
-                let wa = edge(b, c, px[k], py[k]) * inv_area;
-                let wb = edge(c, a, px[k], py[k]) * inv_area;
-                let wc = edge(a, b, px[k], py[k]) * inv_area;
-                let inside = !((wa < -EDGE_TOLERANCE) | (wb < -EDGE_TOLERANCE) | (wc < -EDGE_TOLERANCE));
-                let z_plus_half = wa * a.z_mm + wb * b.z_mm + wc * c.z_mm + 0.5;
-                // Below 1 it rounds to 0, "no depth", which never replaces anything (NaN fails too).
-                let drawn = in_window[k] & in_box & inside & (z_plus_half >= 1.0);
-                nearest[k] = if drawn { nearest[k].min(z_plus_half) } else { nearest[k] };
-            }
-        }
-        let stride = self.color.width as usize;
-        for (k, &z_plus_half) in nearest.iter().enumerate() {
-            // `as` saturates like the original (beyond 65535 mm stays 65535).
-            let z_minus_1 = if z_plus_half < f32::INFINITY { (z_plus_half as u16).wrapping_sub(1) } else { NO_DEPTH_MINUS_1 };
-            // A window column/row past the image edge wraps to another pixel (or off the end), but it
-            // holds no depth and min() with "none" rewrites that pixel unchanged.
-            if let Some(slot) = out.get_mut((y0 + k / 2) * stride + x0 + k % 2) {
-                *slot = slot.wrapping_sub(1).min(z_minus_1).wrapping_add(1);
-            }
-        }
+        // Called twice rather than looped so the per-quad body is straight-line code the loop vectoriser
+        // accepts (it only vectorises innermost loops).
+        triangle_lanes([a, b, c], windowed, px, py, in_window, &mut nearest);
+        triangle_lanes(second, windowed & (count == 2), px, py, in_window, &mut nearest);
+        // `as` saturates like the original (beyond 65535 mm stays 65535).
+        let encode = |z: f32| if z < f32::INFINITY { (z as u16).wrapping_sub(1) } else { NO_DEPTH_MINUS_1 };
+        (z00[i], z10[i], z01[i], z11[i]) = (encode(nearest[0]), encode(nearest[1]), encode(nearest[2]), encode(nearest[3]));
+        // Where nothing is windowed the writes go to the window's origin and change nothing.
+        out_x0[i] = if windowed { x0 as u32 } else { window.x0 as u32 };
+        out_y0[i] = if windowed { y0 as u32 } else { window.y0 as u32 };
+        general[i] = u8::from(drawn & !small);
     }
+}
 
-    /// The original per-triangle rejections (too large, no pixel centre in the box, degenerate) and the
-    /// reciprocal area, operation for operation.
-    #[inline]
-    fn setup_triangle(&self, [a, b, c]: [Corner; 3]) -> Option<Setup> {
-        let (u_min, u_max) = (a.u.min(b.u).min(c.u), a.u.max(b.u).max(c.u));
-        let (v_min, v_max) = (a.v.min(b.v).min(c.v), a.v.max(b.v).max(c.v));
-        if u_max - u_min > MAX_TRIANGLE_SPAN_PX || v_max - v_min > MAX_TRIANGLE_SPAN_PX {
-            return None;
-        }
-        // Pixel centres are at integer coordinates. The box is widened by the same slack as the edge test
-        // so a vertex a hair off a pixel centre still covers it.
-        let (x0, x1) = pixel_span(u_min - EDGE_TOLERANCE, u_max + EDGE_TOLERANCE, self.color.width);
-        let (y0, y1) = pixel_span(v_min - EDGE_TOLERANCE, v_max + EDGE_TOLERANCE, self.color.height);
-        if x0 >= x1 || y0 >= y1 {
-            return None;
-        }
-        let area = edge(a, b, c.u, c.v);
-        if area.abs() < 1e-12 {
-            return None;
-        }
-        Some(Setup { a, b, c, inv_area: 1.0 / area, x0, x1, y0, y1 })
+/// The original per-triangle rejections (too large, no pixel centre in the box, degenerate) and the
+/// reciprocal area, operation for operation.
+#[inline]
+fn setup_triangle([a, b, c]: [Corner; 3], window: Window) -> Option<Setup> {
+    let (u_min, u_max) = (a.u.min(b.u).min(c.u), a.u.max(b.u).max(c.u));
+    let (v_min, v_max) = (a.v.min(b.v).min(c.v), a.v.max(b.v).max(c.v));
+    if u_max - u_min > MAX_TRIANGLE_SPAN_PX || v_max - v_min > MAX_TRIANGLE_SPAN_PX {
+        return None;
     }
+    // Pixel centres are at integer coordinates. The box is widened by the same slack as the edge test
+    // so a vertex a hair off a pixel centre still covers it.
+    let (x0, x1) = pixel_span_in(u_min - EDGE_TOLERANCE, u_max + EDGE_TOLERANCE, window.x0, window.x1);
+    let (y0, y1) = pixel_span_in(v_min - EDGE_TOLERANCE, v_max + EDGE_TOLERANCE, window.y0, window.y1);
+    if x0 >= x1 || y0 >= y1 {
+        return None;
+    }
+    let area = edge(a, b, c.u, c.v);
+    if area.abs() < 1e-12 {
+        return None;
+    }
+    Some(Setup { a, b, c, inv_area: 1.0 / area, x0, x1, y0, y1 })
 }
 
 /// The interpolated depth (mm, rounded; 0 for none) of triangle `s` at pixel centre (px, py), or 0 when
@@ -481,31 +674,65 @@ fn triangle_depth(s: &Setup, px: f32, py: f32) -> u16 {
     }
 }
 
-/// The general case: every pixel centre of the triangle's own box.
-fn draw_triangle_box(s: &Setup, stride: usize, out: &mut [u16]) {
+/// The general case: every pixel centre of the triangle's own box (already clipped to `window`).
+fn draw_triangle_box(s: &Setup, window: Window, out: &mut [u16]) {
     for y in s.y0..s.y1 {
         for x in s.x0..s.x1 {
             let z_mm = triangle_depth(s, x as f32, y as f32);
-            if let Some(slot) = out.get_mut(y * stride + x) {
+            if let Some(slot) = out.get_mut(window.index(x, y)) {
                 *slot = slot.wrapping_sub(1).min(z_mm.wrapping_sub(1)).wrapping_add(1);
             }
         }
     }
 }
 
-/// The integer coordinates in [lo, hi] ∩ [0, size), as a half-open range. Clamping first makes plain
-/// truncation a floor, which avoids a libm call per triangle on baseline x86-64.
+/// The integer coordinates in [lo, hi] ∩ [0, size), as a half-open range.
 #[inline]
 fn pixel_span(lo: f32, hi: f32, size: u32) -> (usize, usize) {
-    let size_f = size as f32;
-    if !(hi >= 0.0 && lo < size_f) {
+    pixel_span_in(lo, hi, 0, size as usize)
+}
+
+/// The integer coordinates in [lo, hi] ∩ [start, end), as a half-open range (empty as (0, 0)). For
+/// integer bounds this is exactly `pixel_span`'s range intersected with [start, end), which is why a
+/// region's output equals the full frame's window. Clamping first makes plain truncation a floor, which
+/// avoids a libm call per triangle on baseline x86-64.
+#[inline]
+fn pixel_span_in(lo: f32, hi: f32, start: usize, end: usize) -> (usize, usize) {
+    // Image sizes are far below 2^24, so these conversions are exact.
+    let (start_f, end_f) = (start as f32, end as f32);
+    if !(hi >= start_f && lo < end_f) {
         return (0, 0);
     }
-    let lo = lo.max(0.0);
+    let lo = lo.max(start_f);
     let lo_floor = lo as u32;
     let first = if (lo_floor as f32) < lo { lo_floor + 1 } else { lo_floor };
-    let end = (hi.min(size_f - 1.0) as u32) + 1;
+    let end = (hi.min(end_f - 1.0) as u32) + 1;
     (first as usize, end as usize)
+}
+
+/// Where each pixel of a projected row (`[u, v, z]`, z > 0 where it projected) lies against `window`,
+/// into `sides`: bit 0 when its column u is left of the window, bit 1 when right of it, both when it did
+/// not project. "Left" is `pixel_span_in`'s rejection `u + EDGE_TOLERANCE < x0` and "right" is
+/// `u − EDGE_TOLERANCE ≥ x1`, so a quad whose four codes share a bit is one whose pixel span is empty
+/// (max(u) + tol < x0 exactly when every u + tol < x0: rounding is monotone). Returns the same for the
+/// whole row in v: bit 0 when every pixel is above the window (or did not project), bit 1 when below.
+#[inline(never)]
+fn side_codes([us, vs, zs]: [&[f32]; 3], window: Window, sides: &mut [u32]) -> u32 {
+    let (x0, x1, y0, y1) = (window.x0 as f32, window.x1 as f32, window.y0 as f32, window.y1 as f32);
+    let n = us.len().min(vs.len()).min(zs.len()).min(sides.len());
+    let (us, vs, zs, sides) = (&us[..n], &vs[..n], &zs[..n], &mut sides[..n]);
+    // Counts rather than `&=` of flags, and u32 codes the width of the f32 lanes: both keep the loop in
+    // the shapes the vectoriser takes.
+    let (mut not_above, mut not_below) = (0_u32, 0_u32);
+    for i in 0..n {
+        let (u, v, z) = (us[i], vs[i], zs[i]);
+        let valid = z > 0.0;
+        sides[i] = u32::from(!valid | (u + EDGE_TOLERANCE < x0)) | (u32::from(!valid | (u - EDGE_TOLERANCE >= x1)) << 1);
+        // A valid v is finite, so these are exactly the negated "above" / "below" tests.
+        not_above += u32::from(valid & (v + EDGE_TOLERANCE >= y0));
+        not_below += u32::from(valid & (v - EDGE_TOLERANCE < y1));
+    }
+    u32::from(not_above == 0) | (u32::from(not_below == 0) << 1)
 }
 
 /// Twice the signed area of (p, q, (x, y)).
@@ -737,6 +964,149 @@ mod tests {
         let (valid, same, worst, one_sided) = agreement(&reg, &depth);
         assert!(valid > 10_000, "{valid}");
         assert!(same as f64 >= 0.999 * valid as f64, "{same} of {valid} (worst {worst}, one-sided {one_sided})");
+    }
+
+    /// `region` cut out of a full colour-sized image of width `color_width`.
+    fn cut(full: &[u16], color_width: u32, region: ColorRegion) -> Vec<u16> {
+        let (x0, w) = (region.x0 as usize, region.width as usize);
+        (region.y0..region.y0 + region.height)
+            .flat_map(|y| full[y as usize * color_width as usize + x0..][..w].iter().copied())
+            .collect()
+    }
+
+    /// Region output against the full frame's window, exactly; returns the region's registered pixels.
+    fn assert_region_is_window(reg: &DepthToColor, depth: &[u16], full: &[u16], region: ColorRegion) -> usize {
+        let mut out = vec![7; 3];
+        reg.register_region_into(depth, region, &mut out).unwrap();
+        assert_eq!(out.len(), (region.width * region.height) as usize, "{region:?}");
+        let want = cut(full, reg.color_size().0, region);
+        let differing = out.iter().zip(&want).filter(|(a, b)| a != b).count();
+        assert_eq!(differing, 0, "{region:?}: {differing} pixels differ from the full frame's window");
+        out.iter().filter(|&&d| d != 0).count()
+    }
+
+    #[test]
+    fn shared_data_region_equals_the_full_frame_window() {
+        let Some(cal) = real_calibration(DepthMode::NfovUnbinned) else { return };
+        let Some(depth) = recording_depth_shared_data() else { return };
+        let reg = DepthToColor::new(&cal).unwrap();
+        let holed: Vec<u16> = depth.iter().enumerate().map(|(i, &d)| if i % 7 == 0 { 0 } else { d }).collect();
+        let regions = [
+            ColorRegion { x0: 440, y0: 160, width: 400, height: 400 },
+            ColorRegion { x0: 512, y0: 232, width: 256, height: 256 },
+            // Touching the top-left corner, the bottom-right corner, and a one-pixel column at the right edge.
+            ColorRegion { x0: 0, y0: 0, width: 300, height: 250 },
+            ColorRegion { x0: 1280 - 333, y0: 720 - 271, width: 333, height: 271 },
+            ColorRegion { x0: 1279, y0: 0, width: 1, height: 720 },
+            ColorRegion { x0: 1280 - 250, y0: 235, width: 250, height: 250 },
+            ColorRegion { x0: 0, y0: 235, width: 250, height: 250 },
+            ColorRegion { x0: 0, y0: 719, width: 1280, height: 1 },
+            ColorRegion { x0: 601, y0: 377, width: 1, height: 1 },
+            ColorRegion { x0: 0, y0: 0, width: 1280, height: 720 },
+        ];
+        for (name, image) in [("recording", &depth), ("holed", &holed)] {
+            let full = reg.register(image).unwrap();
+            for region in regions {
+                let filled = assert_region_is_window(&reg, image, &full, region);
+                eprintln!("{name} {region:?}: {filled} registered pixels");
+                if region.width * region.height >= 250 * 250 {
+                    // Not a vacuous comparison: the recording (holed: ~30 % fewer) covers 13 % (bottom-right
+                    // corner) to 88 % (centre) of these windows.
+                    assert!(filled > (region.width * region.height / 20) as usize, "{name} {region:?}: {filled}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn pinhole_region_equals_the_full_frame_window() {
+        // The translated-camera scene of `pinhole_registration_is_identical_to_the_reference`: an
+        // occluding box, holes every 17 columns and quads straddling every window edge.
+        let k = Intrinsics::pinhole(96, 64, 70.0, 70.0, 47.5, 31.5);
+        let e = Extrinsics { rotation: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0], translation_mm: [-30.0, 2.0, 4.0] };
+        let reg = DepthToColor::new(&Calibration::pinhole(k, Intrinsics::pinhole(192, 128, 140.0, 140.0, 95.5, 63.5), e)).unwrap();
+        let depth: Vec<u16> = (0..96 * 64)
+            .map(|i| {
+                let (x, y) = (i % 96, i / 96);
+                if (30..60).contains(&x) && (20..40).contains(&y) { 600 } else if x % 17 == 0 { 0 } else { 1500 + (y as u16) }
+            })
+            .collect();
+        let full = reg.register(&depth).unwrap();
+        // A fixed linear congruential sequence of regions, plus every 1-pixel-wide column and row.
+        let mut state = 12_345_u32;
+        let mut next = |n: u32| {
+            state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            (state >> 8) % n
+        };
+        let mut filled = 0;
+        for _ in 0..300 {
+            let (x0, y0) = (next(192), next(128));
+            let region = ColorRegion { x0, y0, width: 1 + next(192 - x0), height: 1 + next(128 - y0) };
+            filled += assert_region_is_window(&reg, &depth, &full, region);
+        }
+        for x0 in 0..192 {
+            filled += assert_region_is_window(&reg, &depth, &full, ColorRegion { x0, y0: 0, width: 1, height: 128 });
+        }
+        for y0 in 0..128 {
+            filled += assert_region_is_window(&reg, &depth, &full, ColorRegion { x0: 0, y0, width: 192, height: 1 });
+        }
+        assert!(filled > 2 * 10_000, "{filled}");
+        // The whole frame as a region is the full frame.
+        let mut whole = Vec::new();
+        reg.register_region_into(&depth, ColorRegion { x0: 0, y0: 0, width: 192, height: 128 }, &mut whole).unwrap();
+        assert_eq!(whole, full);
+    }
+
+    #[test]
+    fn bad_regions_are_errors_naming_the_region_and_the_colour_size() {
+        let k = Intrinsics::pinhole(8, 6, 10.0, 10.0, 3.5, 2.5);
+        let reg = DepthToColor::new(&Calibration::pinhole(k, Intrinsics::pinhole(20, 10, 20.0, 20.0, 9.5, 4.5), Extrinsics::IDENTITY)).unwrap();
+        let depth = vec![500_u16; 48];
+        let mut out = vec![1, 2, 3];
+        for region in [
+            ColorRegion { x0: 0, y0: 0, width: 0, height: 5 },
+            ColorRegion { x0: 3, y0: 2, width: 4, height: 0 },
+            ColorRegion { x0: 20, y0: 0, width: 1, height: 1 },
+            ColorRegion { x0: 0, y0: 10, width: 1, height: 1 },
+            ColorRegion { x0: 15, y0: 2, width: 6, height: 3 },
+            ColorRegion { x0: 1, y0: 1, width: u32::MAX, height: u32::MAX },
+        ] {
+            let err = reg.register_region_into(&depth, region, &mut out).unwrap_err();
+            let message = err.to_string();
+            let named = format!("{}×{} at ({}, {})", region.width, region.height, region.x0, region.y0);
+            assert!(matches!(err, CalibrationError::InvalidArgument(_)), "{err:?}");
+            assert!(message.contains(&named) && message.contains("20×10"), "{message}");
+        }
+        let err = reg.register_region_into(&[0; 5], ColorRegion { x0: 0, y0: 0, width: 2, height: 2 }, &mut out);
+        assert!(matches!(err, Err(CalibrationError::ImageSize { expected: 48, got: 5, .. })), "{err:?}");
+        // The largest region is the whole image.
+        reg.register_region_into(&depth, ColorRegion { x0: 0, y0: 0, width: 20, height: 10 }, &mut out).unwrap();
+        assert_eq!(out, reg.register(&depth).unwrap());
+    }
+
+    #[test]
+    fn clamped_region_is_the_part_inside_the_image() {
+        let r = |x0, y0, width, height| ColorRegion { x0, y0, width, height };
+        assert_eq!(r(10, 20, 30, 40).clamped(100, 100), Some(r(10, 20, 30, 40)));
+        assert_eq!(r(90, 80, 30, 40).clamped(100, 100), Some(r(90, 80, 10, 20)));
+        assert_eq!(r(5, 5, u32::MAX, u32::MAX).clamped(100, 50), Some(r(5, 5, 95, 45)));
+        assert_eq!(r(100, 0, 5, 5).clamped(100, 100), None);
+        assert_eq!(r(0, 0, 0, 5).clamped(100, 100), None);
+        assert_eq!(r(0, 0, 5, 5).clamped(0, 0), None);
+    }
+
+    #[test]
+    fn pixel_span_in_is_pixel_span_cut_to_the_bounds() {
+        // For integer bounds the clipped span is the unclipped one intersected with [start, end).
+        for (lo, hi) in [(0.2, 2.9), (-3.5, 1.0), (2.0, 2.0), (2.1, 2.9), (8.5, 40.0), (3.0, 7.0), (4.9999, 5.0001), (6.5, 6.7)] {
+            let (a, b) = pixel_span(lo, hi, 10);
+            for (start, end) in [(0, 10), (3, 7), (5, 6), (0, 1), (9, 10), (4, 5)] {
+                let (c, d) = pixel_span_in(lo, hi, start, end);
+                let want: Vec<usize> = (a..b).filter(|x| (start..end).contains(x)).collect();
+                let got: Vec<usize> = (c..d).collect();
+                assert_eq!(got, want, "[{lo}, {hi}] in {start}..{end}");
+            }
+        }
     }
 
     #[test]

@@ -114,4 +114,7 @@ pub enum CalibrationError {
     Unsupported(String),
     #[error("{what} has {got} pixels, expected {expected} ({width}×{height})")]
     ImageSize { what: &'static str, expected: usize, got: usize, width: u32, height: u32 },
+    /// A caller's argument (a region, a size) that cannot be used with this calibration.
+    #[error("{0}")]
+    InvalidArgument(String),
 }
