@@ -5,7 +5,7 @@
 //! Input: the astronaut photograph (scripts/setup-test-images) as a 512² still and pasted into a 1280×720
 //! frame; alignment also needs the real Azure Kinect calibration and a depth frame from ../shared/data.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
 use anyhow::Context;
@@ -21,17 +21,6 @@ use crate::face::{
     FACE_LANDMARKER_FILE, LANDMARKER_INPUT_SIZE,
 };
 use crate::inference::{Graph, GraphInput, Runtime};
-
-fn test_images_dir() -> PathBuf {
-    if let Some(dir) = std::env::var_os("VFAD_TEST_IMAGES_DIR").filter(|d| !d.is_empty()) {
-        return dir.into();
-    }
-    let cache = std::env::var_os("XDG_CACHE_HOME")
-        .filter(|d| !d.is_empty())
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(std::env::var_os("HOME").unwrap_or_default()).join(".cache"));
-    cache.join("vfad/test-images")
-}
 
 fn paste(photo: &RgbImage, width: u32, height: u32, at: (u32, u32)) -> RgbImage {
     let mut data = vec![128u8; (width * height * 3) as usize];
@@ -127,7 +116,7 @@ fn python_reference(runs: &[PureRun], models_dir: &Path, iterations: u32, thread
 
 pub fn bench_face(iterations: u32, inference: &InferenceArgs) -> anyhow::Result<()> {
     let runtime: Runtime = super::open_runtime(inference)?;
-    let photo_path = test_images_dir().join("astronaut.png");
+    let photo_path = crate::inference::default_test_images_dir().join("astronaut.png");
     let photo = read_rgb_image(&photo_path).context("the face benchmark needs the test photographs: run scripts/setup-test-images")?;
     let mut models = FaceModels::open(&runtime, &FaceModelFiles::default(), DetectorParams::default())?;
     println!(

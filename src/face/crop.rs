@@ -178,7 +178,7 @@ mod tests {
         let rect = RotatedRect { center: Vec2::new(4.0, 4.0), width: 8.0, height: 8.0, rotation: 0.0 };
         let mut out = Vec::new();
         sample_rect(&image, &rect, 4, (0.0, 255.0), Border::Black, &mut out);
-        assert!((out[3 * 1] - 2.5).abs() < 1e-4, "{}", out[3]);
+        assert!((out[3] - 2.5).abs() < 1e-4, "{}", out[3]);
         // A rect hanging off the left edge: its first column is outside the image.
         let off = RotatedRect { center: Vec2::new(0.0, 4.0), width: 8.0, height: 8.0, rotation: 0.0 };
         sample_rect(&image, &off, 8, (0.0, 255.0), Border::Black, &mut out);

@@ -7,18 +7,32 @@ use super::InferenceError;
 /// The library file `scripts/setup-models` installs in the models directory (a symlink to the versioned file).
 pub const ORT_LIBRARY_FILE: &str = "libonnxruntime.so.1";
 
-/// The models directory when none is configured: `$VFAD_MODELS_DIR`, else `$XDG_CACHE_HOME/vfad/models`, else
-/// `~/.cache/vfad/models` — the same rule as `scripts/setup-models`, so the two always agree.
-pub fn default_models_dir() -> PathBuf {
-    if let Some(dir) = std::env::var_os("VFAD_MODELS_DIR").filter(|d| !d.is_empty()) {
-        return PathBuf::from(dir);
-    }
+/// The user's vfad cache: `$XDG_CACHE_HOME/vfad`, else `~/.cache/vfad` (where the setup scripts install).
+pub fn user_cache_dir() -> PathBuf {
     let cache = std::env::var_os("XDG_CACHE_HOME")
         .filter(|d| !d.is_empty())
         .map(PathBuf::from)
         .or_else(|| std::env::var_os("HOME").map(|home| PathBuf::from(home).join(".cache")))
         .unwrap_or_else(|| PathBuf::from(".cache"));
-    cache.join("vfad").join("models")
+    cache.join("vfad")
+}
+
+/// The models directory when none is configured: `$VFAD_MODELS_DIR`, else `<user cache>/models` — the same
+/// rule as `scripts/setup-models`, so the two always agree.
+pub fn default_models_dir() -> PathBuf {
+    match std::env::var_os("VFAD_MODELS_DIR").filter(|d| !d.is_empty()) {
+        Some(dir) => PathBuf::from(dir),
+        None => user_cache_dir().join("models"),
+    }
+}
+
+/// Where `scripts/setup-test-images` puts the test photographs: `$VFAD_TEST_IMAGES_DIR`, else
+/// `<user cache>/test-images`.
+pub fn default_test_images_dir() -> PathBuf {
+    match std::env::var_os("VFAD_TEST_IMAGES_DIR").filter(|d| !d.is_empty()) {
+        Some(dir) => PathBuf::from(dir),
+        None => user_cache_dir().join("test-images"),
+    }
 }
 
 /// Which rule found the runtime library (printed by `vfad landmarks` and in errors).

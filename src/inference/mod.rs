@@ -15,5 +15,5 @@ mod runtime;
 pub use contract::{Dim, GraphContract, GraphSignature, TensorContract, TensorSignature};
 pub use error::InferenceError;
 pub use graph::{Graph, GraphInput, GraphOutputs};
-pub use locate::{default_models_dir, LibrarySource, ORT_LIBRARY_FILE};
+pub use locate::{default_models_dir, default_test_images_dir, user_cache_dir, LibrarySource, ORT_LIBRARY_FILE};
 pub use runtime::{ExecutionProvider, Runtime, RuntimeConfig};

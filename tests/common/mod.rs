@@ -40,16 +40,7 @@ pub fn models_dir() -> Option<std::path::PathBuf> {
 
 /// A photograph installed by scripts/setup-test-images, under the same skip/require rule as the models.
 pub fn test_image(name: &str) -> Option<std::path::PathBuf> {
-    let dir = std::env::var_os("VFAD_TEST_IMAGES_DIR")
-        .filter(|d| !d.is_empty())
-        .map(std::path::PathBuf::from)
-        .unwrap_or_else(|| {
-            let cache = std::env::var_os("XDG_CACHE_HOME")
-                .filter(|d| !d.is_empty())
-                .map(std::path::PathBuf::from)
-                .unwrap_or_else(|| std::path::PathBuf::from(std::env::var_os("HOME").unwrap_or_default()).join(".cache"));
-            cache.join("vfad/test-images")
-        });
+    let dir = vfad::inference::default_test_images_dir();
     let path = dir.join(name);
     if path.is_file() {
         return Some(path);
