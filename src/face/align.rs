@@ -65,7 +65,8 @@ impl PixelWindow {
         let y0 = crop.origin.y.floor().max(0.0) as u32;
         let x1 = ((crop.origin.x + crop.side).ceil().max(0.0) as u32).min(frame_width);
         let y1 = ((crop.origin.y + crop.side).ceil().max(0.0) as u32).min(frame_height);
-        (x1 > x0 && y1 > y0).then_some(PixelWindow { x0, y0, width: x1 - x0, height: y1 - y0 })
+        // `then`, not `then_some`: the subtraction must not run when the window is empty.
+        (x1 > x0 && y1 > y0).then(|| PixelWindow { x0, y0, width: x1 - x0, height: y1 - y0 })
     }
 }
 

@@ -78,7 +78,7 @@ impl FaceDetection {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DetectorParams {
     pub min_score: f32,
-    /// The score a face found in the windowed search must reach: 21 windows are 21 chances of a false
+    /// The score a face found in the windowed search must reach: 24 windows are 24 chances of a false
     /// positive, and the landmarker's presence score does not reject them (a cat's eye found at 0.59 gets a
     /// presence of 0.99999 and a face mesh drawn inside it).
     pub min_window_score: f32,
@@ -173,7 +173,7 @@ impl FaceDetector {
     /// The short-range model finds faces that fill at least ~15 % of its input, so on the whole letterboxed
     /// frame it misses a face at 1 m in a 1280×720 image (≈ 90 px, 9 px after letterboxing). When the whole
     /// frame gives nothing, overlapping windows of the frame's short side, then of half of it, are searched
-    /// (1, then 3, then 18 runs at 720p); the first scale that finds a face ends the search. The tracker runs
+    /// (1, then 3, then 21 runs at 720p); the first scale that finds a face ends the search. The tracker runs
     /// this only when it has lost the face.
     pub fn detect(&mut self, image: &RgbImage) -> Result<Vec<FaceDetection>, FaceError> {
         if image.width == 0 || image.height == 0 {
@@ -263,7 +263,8 @@ mod tests {
         assert_eq!(full[0].center, Vec2::new(360.0, 360.0));
         assert_eq!(full[2].center, Vec2::new(920.0, 360.0), "last window flush with the right edge");
         let half = windows(1280.0, 720.0, 360.0);
-        assert_eq!(half.len(), 6 * 3);
+        assert_eq!(half.len(), 7 * 3);
+        assert_eq!(half[6].center.x, 1280.0 - 180.0, "last column flush with the right edge");
         // Every pixel of the frame lies in some window.
         for (x, y) in [(0.0, 0.0), (1279.0, 719.0), (640.0, 360.0), (1100.0, 10.0)] {
             assert!(half.iter().any(|w| {

@@ -75,7 +75,9 @@ mod tests {
         assert!((out[0].box_min.x - 0.25).abs() < 1e-6);
         assert!((out[0].box_max.x - 10.25).abs() < 1e-6);
         assert!((out[0].keypoints[0].x - 0.25).abs() < 1e-6);
-        assert_eq!(out[1], far);
+        // A cluster of one is its own weighted mean (up to rounding of x·s/s).
+        assert_eq!(out[1].score, far.score);
+        assert!((out[1].box_min - far.box_min).length() < 1e-5 && (out[1].box_max - far.box_max).length() < 1e-5);
     }
 
     #[test]
