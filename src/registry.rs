@@ -11,6 +11,8 @@ pub const BACKENDS: &[BackendEntry] = &[
         description: "plays a recording: native MCAP (vfad record) or Azure Kinect k4arecorder .mkv",
         open: vfa_replay::ReplayBackend::open_boxed,
     },
+    #[cfg(feature = "synth")]
+    BackendEntry { name: vfa_synth::BACKEND_NAME, description: vfa_synth::BACKEND_DESCRIPTION, open: vfa_synth::open_boxed },
 ];
 
 pub fn find(name: &str) -> Option<&'static BackendEntry> {
