@@ -12,7 +12,8 @@
 //! - `models_dir` (where `geometry_pipeline_metadata_landmarks.binarypb` is; default `$VFAD_MODELS_DIR`,
 //!   else `~/.cache/vfad/models`): for the actor factory;
 //! - `ground_truth` (a directory, e.g. `take.gt`; default none): write the ground truth of every capture
-//!   there (format: [`crate::ground_truth`]).
+//!   there (format: [`crate::ground_truth`]);
+//! - `ir` (`true` default, or `false`): include the IR16 (active brightness) image.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -61,6 +62,8 @@ pub struct SynthConfig {
     pub speed: SynthSpeed,
     pub models_dir: PathBuf,
     pub ground_truth: Option<PathBuf>,
+    /// Whether captures carry the IR16 image (off for small fixture takes).
+    pub ir: bool,
 }
 
 fn invalid(message: String) -> BackendError {
@@ -82,7 +85,7 @@ fn parse_u64(options: &BackendOptions, key: &str) -> Result<Option<u64>, Backend
 
 impl SynthConfig {
     pub fn from_options(options: &BackendOptions) -> Result<SynthConfig, BackendError> {
-        const KNOWN: [&str; 7] = [
+        const KNOWN: [&str; 8] = [
             "seed",
             "identity",
             "frames",
@@ -90,6 +93,7 @@ impl SynthConfig {
             "speed",
             "models_dir",
             "ground_truth",
+            "ir",
         ];
         if let Some(key) = options
             .settings
@@ -127,7 +131,17 @@ impl SynthConfig {
             None => default_models_dir()?,
         };
         let ground_truth = options.setting("ground_truth").map(PathBuf::from);
+        let ir = match options.setting("ir") {
+            None | Some("true" | "on" | "1") => true,
+            Some("false" | "off" | "0") => false,
+            Some(other) => {
+                return Err(invalid(format!(
+                    "synth setting `ir={other}`: expected true or false"
+                )))
+            }
+        };
         Ok(SynthConfig {
+            ir,
             seed,
             identity_seed,
             frames,
@@ -188,6 +202,7 @@ impl SynthBackend {
         let calibration = synthetic_calibration();
         let options = SensorOptions {
             frame_period_us: config.frame_period_us(),
+            with_ir: config.ir,
             ..SensorOptions::default()
         };
         let simulator = KinectSimulator::with_options(calibration.clone(), config.seed, options)
@@ -299,11 +314,16 @@ fn device_info(config: &SynthConfig) -> DeviceInfo {
         ),
         serial: SYNTHETIC_SERIAL.to_owned(),
         firmware: BTreeMap::from([("synth".to_owned(), env!("CARGO_PKG_VERSION").to_owned())]),
-        streams: vec![
-            stream(StreamKind::Color, PixelFormat::Mjpeg, 1280, 720),
-            stream(StreamKind::Depth, PixelFormat::Depth16, 640, 576),
-            stream(StreamKind::Ir, PixelFormat::Ir16, 640, 576),
-        ],
+        streams: [
+            Some(stream(StreamKind::Color, PixelFormat::Mjpeg, 1280, 720)),
+            Some(stream(StreamKind::Depth, PixelFormat::Depth16, 640, 576)),
+            config
+                .ir
+                .then(|| stream(StreamKind::Ir, PixelFormat::Ir16, 640, 576)),
+        ]
+        .into_iter()
+        .flatten()
+        .collect(),
         properties,
     }
 }

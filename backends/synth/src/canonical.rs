@@ -346,32 +346,33 @@ impl<'a> Reader<'a> {
         if field == 0 {
             return Err(self.err(self.last_field_offset, "field number 0 is invalid"));
         }
-        let value =
-            match tag & 7 {
-                0 => Value::Varint(self.varint()?),
-                1 => {
-                    self.take(8, "fixed64")?;
-                    Value::Fixed64
-                }
-                2 => {
-                    let len_at = self.offset();
-                    let len = self.varint()?;
-                    let len = usize::try_from(len)
-                        .map_err(|_| self.err(len_at, format!("length {len} too large")))?;
-                    let start = self.offset();
-                    Value::Bytes(start, self.take(len, "length-delimited field")?)
-                }
-                5 => {
-                    let b = self.take(4, "fixed32")?;
-                    Value::Fixed32(u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-                }
-                wt => return Err(self.err(
+        let value = match tag & 7 {
+            0 => Value::Varint(self.varint()?),
+            1 => {
+                self.take(8, "fixed64")?;
+                Value::Fixed64
+            }
+            2 => {
+                let len_at = self.offset();
+                let len = self.varint()?;
+                let len = usize::try_from(len)
+                    .map_err(|_| self.err(len_at, format!("length {len} too large")))?;
+                let start = self.offset();
+                Value::Bytes(start, self.take(len, "length-delimited field")?)
+            }
+            5 => {
+                let b = self.take(4, "fixed32")?;
+                Value::Fixed32(u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+            }
+            wt => {
+                return Err(self.err(
                     self.last_field_offset,
                     format!(
                         "wire type {wt} of field {field} is not supported (expected 0, 1, 2 or 5)"
                     ),
-                )),
-            };
+                ))
+            }
+        };
         Ok((field, value))
     }
 }

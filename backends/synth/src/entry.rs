@@ -5,8 +5,8 @@ use vfa_backend::{Backend, BackendError, BackendOptions, ErrorKind};
 use crate::actor::ActorModel;
 use crate::backend::{ActorSource, SynthBackend};
 use crate::canonical::load_canonical_face;
-use crate::frame::{ActorFrame, Expression, HeadPose};
 use crate::frame::Identity;
+use crate::frame::{ActorFrame, Expression, HeadPose};
 
 /// The file of the face-landmarker bundle that holds the canonical face (installed by scripts/setup-models).
 pub const CANONICAL_FACE_FILE: &str = "geometry_pipeline_metadata_landmarks.binarypb";
@@ -23,7 +23,10 @@ pub fn open_boxed(options: &BackendOptions) -> Result<Box<dyn Backend>, BackendE
     if let Some(input) = &options.input {
         return Err(BackendError::new(
             ErrorKind::NotMine,
-            format!("synth films its own actor and takes no input file (got {})", input.display()),
+            format!(
+                "synth films its own actor and takes no input file (got {})",
+                input.display()
+            ),
         ));
     }
     let backend = SynthBackend::open_with(options, |config| {

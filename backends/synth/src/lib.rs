@@ -9,6 +9,7 @@
 //! is where the calibration's extrinsics live.
 
 pub mod actor;
+pub mod avatars;
 pub mod backend;
 pub mod canonical;
 pub mod entry;

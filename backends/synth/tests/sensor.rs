@@ -142,7 +142,8 @@ fn sensor_wall_depth_matches_the_plane_within_noise() {
     // σ = base + relative·z (the default model, fitted to the real recording), plus 1/√12 mm of rounding
     // to whole millimetres.
     let model = vfa_synth::sensor::DepthModel::default();
-    let sigma = (f64::from(model.noise_base_mm) + f64::from(model.noise_relative) * wall_z_mm).hypot(1.0 / 12f64.sqrt());
+    let sigma = (f64::from(model.noise_base_mm) + f64::from(model.noise_relative) * wall_z_mm)
+        .hypot(1.0 / 12f64.sqrt());
     assert!(mean.abs() < 0.3, "bias {mean} mm");
     assert!(
         (sd / sigma - 1.0).abs() < 0.1,

@@ -34,10 +34,13 @@ pub struct DepthModel {
 impl Default for DepthModel {
     fn default() -> Self {
         DepthModel {
-            // Fitted to the real NFOV recording in shared/data (11×11 plane fits: ~1.0 mm at 1–1.5 m, 1.7 mm at
-            // 1.5–2 m, 2.4 mm at 2–2.5 m).
-            noise_base_mm: 0.3,
-            noise_relative: 0.0006,
+            // Fitted to the single-frame spatial noise of the real NFOV recording in shared/data (residual to the
+            // 4-neighbour mean, rounding removed: 0.26 mm at 0.75 m, 0.55 at 1.25, 0.81 at 1.75, 1.18 at 2.25 —
+            // about 0.05 % of z; tests/synth_realism_shared_data_models.rs measures both the same way). The
+            // device's temporal noise is larger, but its depth engine filters spatially and the simulator does
+            // not model that filter, so independent per-pixel noise of the filtered size is the closer match.
+            noise_base_mm: 0.0,
+            noise_relative: 0.0005,
             max_incidence_deg: 78.0,
             min_range_mm: 500.0,
             max_range_mm: 3860.0,

@@ -6,7 +6,9 @@ use rustix::time::{clock_gettime, ClockId};
 pub fn host_now_ns() -> u64 {
     let now = clock_gettime(ClockId::Monotonic);
     // tv_sec and tv_nsec are non-negative for the monotonic clock.
-    (now.tv_sec.max(0) as u64).saturating_mul(1_000_000_000).saturating_add(now.tv_nsec.max(0) as u64)
+    (now.tv_sec.max(0) as u64)
+        .saturating_mul(1_000_000_000)
+        .saturating_add(now.tv_nsec.max(0) as u64)
 }
 
 #[cfg(test)]
@@ -20,6 +22,9 @@ mod tests {
         std::thread::sleep(std::time::Duration::from_millis(5));
         let b = host_now_ns();
         let elapsed = start.elapsed().as_nanos() as u64;
-        assert!(b > a && b - a >= 5_000_000 && b - a <= elapsed + 1_000_000, "{a} {b} {elapsed}");
+        assert!(
+            b > a && b - a >= 5_000_000 && b - a <= elapsed + 1_000_000,
+            "{a} {b} {elapsed}"
+        );
     }
 }

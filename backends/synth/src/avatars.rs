@@ -1,0 +1,1010 @@
+//! Avatar fixtures made from code (`fixtures/avatars/`): the synthetic actor as an avatar, and two heads of
+//! other topologies — a child-like human head and a stylised robot — each an OBJ + MTL + sRGB PNG texture.
+//!
+//! Why generated: the fixtures must carry no third-party art, and a generator that writes the same bytes
+//! every run lets a test prove the committed files are what this code makes
+//! (`cargo run -p vfa-synth --release --example make_avatars -- fixtures/avatars`).
+//!
+//! The child and the robot are cube spheres: six grids of quads, one per cube face, sharing their edge
+//! vertices, so the surface is one closed piece. Each cube face has its own UV tile; the texture is painted
+//! per texel by mapping the texel back to its point on the cube and calling the same function of that point
+//! the geometry uses, so paint and shape line up by construction. The front tile gets the most texels
+//! (384² of 512²), since that is where the landmarker looks.
+//!
+//! Frames and units as the actor's head frame: metres, +X the subject's left, +Y up, +Z out of the face.
+
+use std::collections::HashMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use glam::{Mat3, Vec2, Vec3};
+
+use crate::actor::field::{fbm, gauss, smoothstep};
+use crate::actor::ActorModel;
+use crate::canonical::CanonicalFace;
+use crate::identity::linear_to_srgb;
+use crate::{Expression, HeadPose, Identity};
+
+/// Texture side of every fixture (texels).
+pub const TEXTURE_SIZE: u32 = 512;
+/// The identity the `synth` backend uses by default (seed 1, identity = seed).
+pub const ACTOR_IDENTITY_SEED: u64 = 1;
+pub const ACTOR_NAME: &str = "actor-neutral";
+pub const CHILD_NAME: &str = "child";
+pub const ROBOT_NAME: &str = "robot";
+/// Quads along each cube-face edge.
+const CHILD_GRID: usize = 22;
+const ROBOT_GRID: usize = 18;
+/// Decimals of the written coordinates: 1 µm for the actor (its seam copies and thin lid rings must stay
+/// distinct), 10 µm for the procedural heads (their vertices are millimetres apart).
+const ACTOR_DECIMALS: usize = 6;
+const PROCEDURAL_DECIMALS: usize = 5;
+
+#[derive(Debug, thiserror::Error)]
+pub enum AvatarError {
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{path}: PNG encoding failed: {source}")]
+    Png {
+        path: PathBuf,
+        source: image::ImageError,
+    },
+    #[error("avatar {name}: {what}")]
+    Invalid { name: String, what: String },
+}
+
+/// One textured mesh ready to write. Positions and UVs are indexed separately per corner (OBJ's `v`/`vt`),
+/// so a UV seam does not duplicate a position.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GeneratedAvatar {
+    /// File stem (`<name>.obj`, `.mtl`, `.png`) and material name.
+    pub name: String,
+    pub positions: Vec<Vec3>,
+    /// glTF convention: (0, 0) the top-left of the texture, v down (flipped to OBJ's v up on write).
+    pub uvs: Vec<Vec2>,
+    pub position_triangles: Vec<[u32; 3]>,
+    pub uv_triangles: Vec<[u32; 3]>,
+    pub texture_size: u32,
+    /// sRGB texels, rows top first.
+    pub texture_srgb: Vec<[u8; 3]>,
+    decimals: usize,
+}
+
+/// Where [`GeneratedAvatar::write`] put the files.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AvatarPaths {
+    pub obj: PathBuf,
+    pub mtl: PathBuf,
+    pub png: PathBuf,
+}
+
+impl GeneratedAvatar {
+    fn check(&self) -> Result<(), AvatarError> {
+        let invalid = |what: String| AvatarError::Invalid {
+            name: self.name.clone(),
+            what,
+        };
+        if self.position_triangles.len() != self.uv_triangles.len() {
+            return Err(invalid(format!(
+                "{} position triangles but {} UV triangles",
+                self.position_triangles.len(),
+                self.uv_triangles.len()
+            )));
+        }
+        for (t, (p, u)) in self
+            .position_triangles
+            .iter()
+            .zip(&self.uv_triangles)
+            .enumerate()
+        {
+            if p.iter().any(|&i| i as usize >= self.positions.len())
+                || u.iter().any(|&i| i as usize >= self.uvs.len())
+            {
+                return Err(invalid(format!(
+                    "triangle {t} indexes past the vertex lists"
+                )));
+            }
+        }
+        let texels = self.texture_size as usize * self.texture_size as usize;
+        if self.texture_srgb.len() != texels {
+            return Err(invalid(format!(
+                "texture has {} texels, expected {texels}",
+                self.texture_srgb.len()
+            )));
+        }
+        Ok(())
+    }
+
+    /// The OBJ file: `v` lines in position order (source vertex i = `v` line i), `vt` lines, one material.
+    pub fn obj_text(&self) -> String {
+        let d = self.decimals;
+        let mut s = String::with_capacity(
+            40 * (self.positions.len() + self.uvs.len()) + 36 * self.position_triangles.len(),
+        );
+        let _ = writeln!(
+            s,
+            "# {}: generated by vfa-synth (cargo run -p vfa-synth --release --example make_avatars -- fixtures/avatars)",
+            self.name
+        );
+        let _ = writeln!(
+            s,
+            "# metres; +X the subject's left, +Y up, +Z out of the face"
+        );
+        let _ = writeln!(s, "mtllib {}.mtl", self.name);
+        let _ = writeln!(s, "o {}", self.name);
+        for p in &self.positions {
+            let _ = writeln!(s, "v {:.d$} {:.d$} {:.d$}", p.x, p.y, p.z);
+        }
+        for uv in &self.uvs {
+            let _ = writeln!(s, "vt {:.5} {:.5}", uv.x, 1.0 - uv.y);
+        }
+        let _ = writeln!(s, "usemtl {}", self.name);
+        for (p, u) in self.position_triangles.iter().zip(&self.uv_triangles) {
+            let _ = writeln!(
+                s,
+                "f {}/{} {}/{} {}/{}",
+                p[0] + 1,
+                u[0] + 1,
+                p[1] + 1,
+                u[1] + 1,
+                p[2] + 1,
+                u[2] + 1
+            );
+        }
+        s
+    }
+
+    pub fn mtl_text(&self) -> String {
+        format!(
+            "# {name}: generated by vfa-synth\nnewmtl {name}\nKa 0 0 0\nKd 1 1 1\nKs 0 0 0\nd 1\nillum 1\nmap_Kd {name}.png\n",
+            name = self.name
+        )
+    }
+
+    /// The texture as an 8-bit RGB PNG (deterministic: fixed compression and filter).
+    pub fn png_bytes(&self) -> Result<Vec<u8>, image::ImageError> {
+        use image::codecs::png::{CompressionType, FilterType, PngEncoder};
+        use image::ImageEncoder as _;
+        let raw: Vec<u8> = self.texture_srgb.iter().flatten().copied().collect();
+        let mut out = Vec::new();
+        PngEncoder::new_with_quality(&mut out, CompressionType::Best, FilterType::Adaptive)
+            .write_image(
+                &raw,
+                self.texture_size,
+                self.texture_size,
+                image::ExtendedColorType::Rgb8,
+            )?;
+        Ok(out)
+    }
+
+    /// Writes `<dir>/<name>.obj`, `.mtl` and `.png` (creating `dir`).
+    pub fn write(&self, dir: &Path) -> Result<AvatarPaths, AvatarError> {
+        self.check()?;
+        std::fs::create_dir_all(dir).map_err(|source| AvatarError::Io {
+            path: dir.to_path_buf(),
+            source,
+        })?;
+        let paths = AvatarPaths {
+            obj: dir.join(format!("{}.obj", self.name)),
+            mtl: dir.join(format!("{}.mtl", self.name)),
+            png: dir.join(format!("{}.png", self.name)),
+        };
+        let png = self.png_bytes().map_err(|source| AvatarError::Png {
+            path: paths.png.clone(),
+            source,
+        })?;
+        for (path, bytes) in [
+            (&paths.obj, self.obj_text().into_bytes()),
+            (&paths.mtl, self.mtl_text().into_bytes()),
+            (&paths.png, png),
+        ] {
+            std::fs::write(path, bytes).map_err(|source| AvatarError::Io {
+                path: path.clone(),
+                source,
+            })?;
+        }
+        Ok(paths)
+    }
+}
+
+/// Writes the three fixtures into `<root>/actor-neutral/`, `<root>/child/` and `<root>/robot/`.
+pub fn write_all(root: &Path, face: &CanonicalFace) -> Result<Vec<AvatarPaths>, AvatarError> {
+    [actor_neutral(face), child(), robot()]
+        .iter()
+        .map(|a| a.write(&root.join(&a.name)))
+        .collect()
+}
+
+fn to_srgb8(linear: [f32; 3]) -> [u8; 3] {
+    linear.map(|x| (linear_to_srgb(x.clamp(0.0, 1.0)) * 255.0).round() as u8)
+}
+
+fn srgb8(c: Vec3) -> [u8; 3] {
+    c.to_array()
+        .map(|x| (x.clamp(0.0, 1.0) * 255.0).round() as u8)
+}
+
+/// The default synthetic actor (identity seed [`ACTOR_IDENTITY_SEED`]) at rest: its vertex order, UV atlas
+/// and albedo as the `synth` backend renders it (eyeballs, ears, neck, mouth cavity included), albedo at
+/// [`TEXTURE_SIZE`].
+pub fn actor_neutral(face: &CanonicalFace) -> GeneratedAvatar {
+    let identity = Identity::from_seed(ACTOR_IDENTITY_SEED, false);
+    let model = ActorModel::with_texture_size(face, &identity, TEXTURE_SIZE);
+    let frame = model.pose(
+        &Expression::default(),
+        HeadPose {
+            camera_from_head: glam::Affine3A::IDENTITY,
+        },
+    );
+    GeneratedAvatar {
+        name: ACTOR_NAME.to_string(),
+        positions: frame.positions,
+        uvs: frame.uvs,
+        position_triangles: frame.triangles.clone(),
+        uv_triangles: frame.triangles,
+        texture_size: frame.texture_size,
+        texture_srgb: frame.texture.iter().map(|&c| to_srgb8(c)).collect(),
+        decimals: ACTOR_DECIMALS,
+    }
+}
+
+// ---------------------------------------------------------------------------------------------------------
+// Cube spheres
+
+/// One cube face: outward normal and the in-face axes (a × b = normal, so grid quads are counter-clockwise
+/// seen from outside), and its UV tile (top-left corner, side).
+struct CubeFace {
+    normal: Vec3,
+    a: Vec3,
+    b: Vec3,
+    tile_origin: Vec2,
+    tile_size: f32,
+}
+
+/// Texels between a tile's edge and the UVs its vertices use: room for a gutter, so bilinear sampling at a
+/// seam never reaches the neighbouring tile (a different part of the head).
+const TILE_INSET_TEXELS: f32 = 3.0;
+
+impl CubeFace {
+    /// UV of a point of the face's grid (`local` in [0, 1]², x along `a`, y downwards against `b`).
+    fn uv_of(&self, local: Vec2) -> Vec2 {
+        let inset = TILE_INSET_TEXELS / TEXTURE_SIZE as f32;
+        self.tile_origin + Vec2::splat(inset) + (self.tile_size - 2.0 * inset) * local
+    }
+
+    /// Inverse of [`CubeFace::uv_of`].
+    fn local_of(&self, uv: Vec2) -> Vec2 {
+        let inset = TILE_INSET_TEXELS / TEXTURE_SIZE as f32;
+        (uv - self.tile_origin - Vec2::splat(inset)) / (self.tile_size - 2.0 * inset)
+    }
+}
+
+/// The tile layout both heads share (units of the texture side): the front 3/4 × 3/4 at the top left, the
+/// sides, top and bottom down the right column, the back at the bottom left; the two cells after the back
+/// hold solid colour patches for extra parts.
+fn cube_faces() -> [CubeFace; 6] {
+    let face = |normal: Vec3, a: Vec3, b: Vec3, x: f32, y: f32, size: f32| CubeFace {
+        normal,
+        a,
+        b,
+        tile_origin: Vec2::new(x, y),
+        tile_size: size,
+    };
+    [
+        face(Vec3::Z, Vec3::X, Vec3::Y, 0.0, 0.0, 0.75),
+        face(Vec3::X, Vec3::NEG_Z, Vec3::Y, 0.75, 0.0, 0.25),
+        face(Vec3::NEG_X, Vec3::Z, Vec3::Y, 0.75, 0.25, 0.25),
+        face(Vec3::Y, Vec3::X, Vec3::NEG_Z, 0.75, 0.5, 0.25),
+        face(Vec3::NEG_Y, Vec3::X, Vec3::Z, 0.75, 0.75, 0.25),
+        face(Vec3::NEG_Z, Vec3::NEG_X, Vec3::Y, 0.0, 0.75, 0.25),
+    ]
+}
+
+/// How grid coordinate s ∈ [−1, 1] is placed along a cube-face edge; the same on every face so shared
+/// edges match.
+#[derive(Clone, Copy)]
+enum GridSpacing {
+    /// Straight on the cube (for box-like heads).
+    Uniform,
+    /// Equal angles from the centre, denser towards each face centre by `centre_gain` (> 1): round heads,
+    /// with the detail where the nose and eyes are.
+    CentreWeighted { centre_gain: f32 },
+}
+
+impl GridSpacing {
+    fn place(self, s: f32) -> f32 {
+        match self {
+            GridSpacing::Uniform => s,
+            GridSpacing::CentreWeighted { centre_gain } => {
+                // w(s) = s·(α + (1 − α)s²): w(±1) = ±1, slope α at the centre.
+                let alpha = 1.0 / centre_gain;
+                let w = s * (alpha + (1.0 - alpha) * s * s);
+                (w * std::f32::consts::FRAC_PI_4).tan()
+            }
+        }
+    }
+}
+
+/// A mesh under construction: positions, UVs and corner indices into each.
+#[derive(Default)]
+struct Builder {
+    positions: Vec<Vec3>,
+    uvs: Vec<Vec2>,
+    position_triangles: Vec<[u32; 3]>,
+    uv_triangles: Vec<[u32; 3]>,
+}
+
+impl Builder {
+    fn position(&mut self, p: Vec3) -> u32 {
+        self.positions.push(p);
+        (self.positions.len() - 1) as u32
+    }
+
+    fn uv(&mut self, uv: Vec2) -> u32 {
+        self.uvs.push(uv);
+        (self.uvs.len() - 1) as u32
+    }
+
+    fn triangle(&mut self, p: [u32; 3], uv: [u32; 3]) {
+        self.position_triangles.push(p);
+        self.uv_triangles.push(uv);
+    }
+
+    /// A closed cube sphere of `n`×`n` quads per face; `shape` maps a point of the cube surface (after
+    /// `spacing`) to the head surface.
+    fn cube_sphere(&mut self, n: usize, spacing: GridSpacing, shape: &dyn Fn(Vec3) -> Vec3) {
+        let mut shared: HashMap<[i64; 3], u32> = HashMap::new();
+        for face in cube_faces() {
+            let mut p_ids = vec![0u32; (n + 1) * (n + 1)];
+            let mut uv_ids = vec![0u32; (n + 1) * (n + 1)];
+            for j in 0..=n {
+                for i in 0..=n {
+                    // Integer lattice point of the cube surface: equal on the faces sharing an edge.
+                    let lattice =
+                        face.normal * n as f32 + face.a * (2 * i) as f32 + face.b * (2 * j) as f32
+                            - (face.a + face.b) * n as f32;
+                    let key = lattice.to_array().map(|x| x.round() as i64);
+                    let s = 2.0 * i as f32 / n as f32 - 1.0;
+                    let t = 2.0 * j as f32 / n as f32 - 1.0;
+                    let cube = face.normal + face.a * spacing.place(s) + face.b * spacing.place(t);
+                    let k = j * (n + 1) + i;
+                    p_ids[k] = match shared.get(&key) {
+                        Some(&id) => id,
+                        None => {
+                            let id = self.position(shape(cube));
+                            shared.insert(key, id);
+                            id
+                        }
+                    };
+                    uv_ids[k] = self
+                        .uv(face.uv_of(Vec2::new(i as f32 / n as f32, 1.0 - j as f32 / n as f32)));
+                }
+            }
+            for j in 0..n {
+                for i in 0..n {
+                    let c = [
+                        j * (n + 1) + i,
+                        j * (n + 1) + i + 1,
+                        (j + 1) * (n + 1) + i + 1,
+                        (j + 1) * (n + 1) + i,
+                    ];
+                    // Split along the diagonal that keeps quads in opposite corners of a face mirror images.
+                    let flip = (i < n / 2) != (j < n / 2);
+                    let tris = if flip {
+                        [[c[0], c[1], c[3]], [c[1], c[2], c[3]]]
+                    } else {
+                        [[c[0], c[1], c[2]], [c[0], c[2], c[3]]]
+                    };
+                    for t in tris {
+                        self.triangle(t.map(|k| p_ids[k]), t.map(|k| uv_ids[k]));
+                    }
+                }
+            }
+        }
+    }
+
+    /// A closed capped cylinder from `base` to `top`, radius `radius_m`, all corners at one UV (a solid
+    /// colour patch).
+    fn cylinder(&mut self, base: Vec3, top: Vec3, radius_m: f32, sides: usize, uv: Vec2) {
+        let axis = (top - base).normalize_or(Vec3::Y);
+        let helper = if axis.x.abs() < 0.9 { Vec3::X } else { Vec3::Y };
+        let e1 = axis.cross(helper).normalize();
+        let e2 = axis.cross(e1);
+        let uv_id = self.uv(uv);
+        let ring = |b: &mut Builder, centre: Vec3| -> Vec<u32> {
+            (0..sides)
+                .map(|k| {
+                    let a = std::f32::consts::TAU * k as f32 / sides as f32;
+                    b.position(centre + radius_m * (e1 * a.cos() + e2 * a.sin()))
+                })
+                .collect()
+        };
+        let low = ring(self, base);
+        let high = ring(self, top);
+        let low_c = self.position(base);
+        let high_c = self.position(top);
+        let u = [uv_id; 3];
+        for k in 0..sides {
+            let k1 = (k + 1) % sides;
+            // e1 × e2 = axis, so increasing angle runs counter-clockwise seen from the top.
+            self.triangle([low[k], low[k1], high[k1]], u);
+            self.triangle([low[k], high[k1], high[k]], u);
+            self.triangle([high_c, high[k], high[k1]], u);
+            self.triangle([low_c, low[k1], low[k]], u);
+        }
+    }
+
+    /// A closed latitude–longitude sphere, all corners at one UV.
+    fn ball(&mut self, centre: Vec3, radius_m: f32, rings: usize, sides: usize, uv: Vec2) {
+        let uv_id = self.uv(uv);
+        let u = [uv_id; 3];
+        let top = self.position(centre + Vec3::Y * radius_m);
+        let mut rows: Vec<Vec<u32>> = Vec::new();
+        for r in 1..rings {
+            let polar = std::f32::consts::PI * r as f32 / rings as f32;
+            let row = (0..sides)
+                .map(|k| {
+                    let a = std::f32::consts::TAU * k as f32 / sides as f32;
+                    let dir = Vec3::new(polar.sin() * a.sin(), polar.cos(), polar.sin() * a.cos());
+                    self.position(centre + dir * radius_m)
+                })
+                .collect();
+            rows.push(row);
+        }
+        let bottom = self.position(centre - Vec3::Y * radius_m);
+        for k in 0..sides {
+            let k1 = (k + 1) % sides;
+            if let (Some(first), Some(last)) = (rows.first(), rows.last()) {
+                self.triangle([top, first[k], first[k1]], u);
+                self.triangle([bottom, last[k1], last[k]], u);
+            }
+            for w in rows.windows(2) {
+                let (a, b) = (&w[0], &w[1]);
+                self.triangle([a[k], b[k], b[k1]], u);
+                self.triangle([a[k], b[k1], a[k1]], u);
+            }
+        }
+    }
+
+    fn finish(self, name: &str, texture_srgb: Vec<[u8; 3]>) -> GeneratedAvatar {
+        GeneratedAvatar {
+            name: name.to_string(),
+            positions: self.positions,
+            uvs: self.uvs,
+            position_triangles: self.position_triangles,
+            uv_triangles: self.uv_triangles,
+            texture_size: TEXTURE_SIZE,
+            texture_srgb,
+            decimals: PROCEDURAL_DECIMALS,
+        }
+    }
+}
+
+/// Paints the cube tiles: each texel of a tile's UV area and of the gutter around it (see
+/// [`TILE_INSET_TEXELS`]) becomes the colour `paint` gives its cube point; texels of no tile get `fill`.
+fn paint_cube_texture(
+    spacing: GridSpacing,
+    paint: &dyn Fn(Vec3) -> Vec3,
+    fill: &dyn Fn(Vec2) -> Vec3,
+) -> Vec<[u8; 3]> {
+    let size = TEXTURE_SIZE as usize;
+    let mut out: Vec<Option<[u8; 3]>> = vec![None; size * size];
+    let faces = cube_faces();
+    // First the texels inside the tiles' UV areas, then the gutters around them (extrapolating the paint).
+    let gutter = TILE_INSET_TEXELS / TEXTURE_SIZE as f32;
+    for pass_gutter in [0.0, gutter] {
+        for (k, slot) in out.iter_mut().enumerate() {
+            if slot.is_some() {
+                continue;
+            }
+            let uv = Vec2::new(
+                ((k % size) as f32 + 0.5) / size as f32,
+                ((k / size) as f32 + 0.5) / size as f32,
+            );
+            for face in &faces {
+                let local = face.local_of(uv);
+                let margin = pass_gutter / (face.tile_size - 2.0 * gutter);
+                if local.min_element() < -margin || local.max_element() > 1.0 + margin {
+                    continue;
+                }
+                let s = 2.0 * local.x - 1.0;
+                let t = 2.0 * (1.0 - local.y) - 1.0;
+                let cube = face.normal + face.a * spacing.place(s) + face.b * spacing.place(t);
+                *slot = Some(srgb8(paint(cube)));
+                break;
+            }
+        }
+    }
+    out.iter()
+        .enumerate()
+        .map(|(k, c)| {
+            c.unwrap_or_else(|| {
+                srgb8(fill(Vec2::new(
+                    ((k % size) as f32 + 0.5) / size as f32,
+                    ((k / size) as f32 + 0.5) / size as f32,
+                )))
+            })
+        })
+        .collect()
+}
+
+// ---------------------------------------------------------------------------------------------------------
+// The child
+
+/// The child's cube is turned 17° down so its front face is centred between the eyes and the chin.
+fn child_frame() -> Mat3 {
+    Mat3::from_rotation_x(17f32.to_radians())
+}
+
+/// Longitude (towards the subject's left, 0 = front) and latitude (up) of a unit direction, radians.
+fn lon_lat(d: Vec3) -> Vec2 {
+    Vec2::new(d.x.atan2(d.z), d.y.clamp(-1.0, 1.0).asin())
+}
+
+/// Angular distance-like measure between two (lon, lat) points, longitude shortened by cos(lat).
+fn angle_dist(a: Vec2, b: Vec2) -> f32 {
+    let mut dl = (a.x - b.x).abs();
+    if dl > std::f32::consts::PI {
+        dl = std::f32::consts::TAU - dl;
+    }
+    Vec2::new(dl * (0.5 * (a.y + b.y)).cos(), a.y - b.y).length()
+}
+
+/// Child face layout (lon, lat in radians, on the base ellipsoid): eyes a little below the head's middle
+/// and wide, a short nose, a small mouth and chin — a child's proportions.
+const CHILD_EYE: Vec2 = Vec2::new(0.33, -0.05);
+const CHILD_NOSE_TIP_LAT: f32 = -0.27;
+const CHILD_MOUTH_LAT: f32 = -0.50;
+const CHILD_EAR: Vec2 = Vec2::new(std::f32::consts::FRAC_PI_2, -0.12);
+
+/// Hair coverage in [0, 1] at (lon, lat): a fringe on the forehead, above the ears at the sides, down to the
+/// nape at the back.
+fn child_hair(ll: Vec2) -> f32 {
+    let alon = ll.x.abs();
+    let front = 0.37 + 0.025 * (ll.x * 22.0).sin();
+    let side = front + (0.10 - front) * smoothstep(0.7, 1.3, alon);
+    let line = side + (-0.6 - side) * smoothstep(1.85, 2.5, alon);
+    smoothstep(line - 0.02, line + 0.02, ll.y)
+}
+
+fn child_shape(cube: Vec3) -> Vec3 {
+    let d = child_frame() * cube.normalize();
+    let ll = lon_lat(d);
+    // Base ellipsoid, widened over the cranium and the occiput, narrowed at the jaw and chin.
+    let crown = smoothstep(0.0, 0.8, d.y);
+    let jaw = smoothstep(-0.3, -0.95, d.y);
+    let kx = (1.0 + 0.05 * crown) * (1.0 - 0.18 * jaw);
+    let kz = (1.0 + 0.04 * crown + 0.06 * smoothstep(0.0, -0.8, d.z))
+        * (1.0 - 0.12 * jaw * smoothstep(0.0, 0.5, d.z));
+    let base = Vec3::new(0.071 * kx * d.x, 0.083 * d.y, 0.080 * kz * d.z);
+    let front = smoothstep(0.0, 0.35, d.z);
+    let mut h = 0.0;
+    // Nose: a ridge from the bridge to the tip, wider at the tip, ending above the upper lip.
+    let along = smoothstep(-0.02, CHILD_NOSE_TIP_LAT, ll.y);
+    let below_tip = 1.0 - smoothstep(CHILD_NOSE_TIP_LAT - 0.01, CHILD_NOSE_TIP_LAT - 0.08, ll.y);
+    let above_bridge = smoothstep(0.04, -0.04, ll.y);
+    h += (0.003 + 0.008 * along) * gauss(ll.x, 0.045 + 0.04 * along) * below_tip * above_bridge;
+    for side in [-1.0f32, 1.0] {
+        let eye = Vec2::new(side * CHILD_EYE.x, CHILD_EYE.y);
+        let de = angle_dist(ll, eye);
+        // Socket around a round eyeball.
+        h += -0.0055 * gauss(de, 0.15) + 0.0042 * gauss(de, 0.085);
+        // Nostril wings, chubby cheeks, ears.
+        h += 0.0025
+            * gauss(
+                angle_dist(ll, Vec2::new(side * 0.085, CHILD_NOSE_TIP_LAT - 0.02)),
+                0.035,
+            );
+        h += 0.006 * gauss(angle_dist(ll, Vec2::new(side * 0.46, -0.32)), 0.2);
+        let ear = Vec2::new(side * CHILD_EAR.x, CHILD_EAR.y);
+        let q = ll - ear;
+        h += 0.013 * gauss(q.x, 0.12) * gauss(q.y, 0.2);
+    }
+    // Brow ridge, lips, chin.
+    h += 0.0018 * gauss(ll.y - 0.13, 0.06) * gauss(ll.x, 0.5);
+    h += 0.0028 * gauss(ll.y - (CHILD_MOUTH_LAT + 0.035), 0.03) * gauss(ll.x, 0.15);
+    h += 0.0032 * gauss(ll.y - (CHILD_MOUTH_LAT - 0.055), 0.035) * gauss(ll.x, 0.13);
+    h -= 0.0015 * gauss(ll.y - CHILD_MOUTH_LAT, 0.01) * gauss(ll.x, 0.17);
+    h += 0.003 * gauss(ll.y + 0.76, 0.08) * gauss(ll.x, 0.22);
+    let hair = child_hair(ll);
+    base + base.normalize() * (h * front.max(smoothstep(0.6, 0.9, ll.x.abs())) + 0.007 * hair)
+}
+
+fn mix(a: Vec3, b: Vec3, t: f32) -> Vec3 {
+    a + (b - a) * t.clamp(0.0, 1.0)
+}
+
+/// Inside-ness (1 inside, 0 outside, soft over `soft`) of a signed distance (negative inside).
+fn inside(signed: f32, soft: f32) -> f32 {
+    smoothstep(soft, -soft, signed)
+}
+
+fn child_paint(cube: Vec3) -> Vec3 {
+    let d = child_frame() * cube.normalize();
+    let ll = lon_lat(d);
+    let skin_base = Vec3::new(0.95, 0.80, 0.70);
+    let mut c = skin_base * (0.97 + 0.06 * fbm(d * 18.0, 3, 11));
+    // Cheeks and nose tip blush, ear shading.
+    for side in [-1.0f32, 1.0] {
+        c = mix(
+            c,
+            Vec3::new(0.96, 0.62, 0.60),
+            0.35 * gauss(angle_dist(ll, Vec2::new(side * 0.48, -0.33)), 0.11),
+        );
+        let q = ll - Vec2::new(side * CHILD_EAR.x, CHILD_EAR.y);
+        c = mix(
+            c,
+            Vec3::new(0.85, 0.60, 0.55),
+            0.5 * gauss(q.x, 0.06) * gauss(q.y, 0.1),
+        );
+    }
+    c = mix(
+        c,
+        Vec3::new(0.97, 0.70, 0.66),
+        0.25 * gauss(
+            angle_dist(ll, Vec2::new(0.0, CHILD_NOSE_TIP_LAT + 0.01)),
+            0.04,
+        ),
+    );
+    // Nose: shaded sides, nostrils, a shadow under the tip.
+    let nose_band = smoothstep(-0.04, -0.12, ll.y)
+        * smoothstep(CHILD_NOSE_TIP_LAT - 0.04, CHILD_NOSE_TIP_LAT + 0.02, ll.y);
+    c *= 1.0 - 0.12 * nose_band * gauss(ll.x.abs() - 0.075, 0.022);
+    c *= 1.0 - 0.10 * gauss(ll.y - (CHILD_NOSE_TIP_LAT - 0.075), 0.018) * gauss(ll.x, 0.07);
+    for side in [-1.0f32, 1.0] {
+        let q = (ll - Vec2::new(side * 0.052, CHILD_NOSE_TIP_LAT - 0.04)) / Vec2::new(0.026, 0.012);
+        c = mix(
+            c,
+            Vec3::new(0.40, 0.22, 0.20),
+            inside(q.length() - 1.0, 0.25),
+        );
+    }
+    // Lips: a slight smile line, a cupid's bow on the upper lip, a fuller lower lip.
+    let u = ll.x / 0.19;
+    if u.abs() < 1.2 {
+        let w = (1.0 - u * u).max(0.0);
+        let line = CHILD_MOUTH_LAT + 0.014 * u * u;
+        let upper = line + 0.042 * w.powf(0.7) - 0.012 * gauss(ll.x, 0.025);
+        let lower = line - 0.058 * w.powf(0.6);
+        let lip = inside((ll.y - upper).max(lower - ll.y), 0.006);
+        let lip_rgb = if ll.y > line {
+            Vec3::new(0.80, 0.42, 0.42)
+        } else {
+            Vec3::new(0.86, 0.50, 0.50)
+        };
+        c = mix(c, lip_rgb, lip);
+        c = mix(
+            c,
+            Vec3::new(0.42, 0.16, 0.16),
+            gauss(ll.y - line, 0.0055) * smoothstep(1.05, 0.9, u.abs()),
+        );
+    }
+    // Brows: soft arcs above the eyes, thinning outwards.
+    for side in [-1.0f32, 1.0] {
+        let x = (ll.x - side * CHILD_EYE.x) * side / 0.22;
+        if x.abs() < 1.3 {
+            let arc = CHILD_EYE.y + 0.175 + 0.045 * (1.0 - x * x) - 0.015 * x;
+            let half = 0.017 * (1.0 - 0.45 * smoothstep(-0.6, 1.1, x));
+            let brow = inside((ll.y - arc).abs() - half, 0.006) * smoothstep(1.15, 0.9, x.abs());
+            c = mix(c, Vec3::new(0.40, 0.26, 0.17), brow);
+        }
+    }
+    // Eyes: almond openings with white sclera, a big brown iris with a pupil and a highlight, dark lashes.
+    for side in [-1.0f32, 1.0] {
+        let centre = Vec2::new(side * CHILD_EYE.x, CHILD_EYE.y);
+        let x = (ll.x - centre.x) * side / 0.175;
+        let y = (ll.y - centre.y) / 0.085;
+        if x.abs() < 1.4 && y.abs() < 2.0 {
+            let w = (1.0 - x * x).max(0.0);
+            let upper = 0.95 * w.powf(0.75) + 0.08 * x;
+            let lower = -0.72 * w.powf(0.9) + 0.04 * x;
+            let opening = (y - upper).max(lower - y) * 0.085;
+            let open = inside(opening, 0.003);
+            let iris_d = (ll - (centre + Vec2::new(0.0, -0.01))).length();
+            let mut eye = Vec3::new(0.95, 0.95, 0.94);
+            eye = mix(
+                eye,
+                Vec3::new(0.42, 0.27, 0.15) * (0.8 + 0.4 * smoothstep(0.07, 0.03, iris_d)),
+                inside(iris_d - 0.066, 0.004),
+            );
+            eye = mix(
+                eye,
+                Vec3::new(0.10, 0.07, 0.06),
+                inside(iris_d - 0.066, 0.004) - inside(iris_d - 0.058, 0.004),
+            );
+            eye = mix(
+                eye,
+                Vec3::new(0.03, 0.03, 0.03),
+                inside(iris_d - 0.028, 0.003),
+            );
+            let glint = (ll - (centre + Vec2::new(side * 0.022, 0.02))).length();
+            eye = mix(eye, Vec3::ONE, inside(glint - 0.012, 0.003));
+            // Shadow of the upper lid on the eyeball.
+            eye *= 1.0 - 0.25 * smoothstep(upper - 0.35, upper, y);
+            c = mix(c, eye, open);
+            let lash = inside(
+                (y - upper - 0.09).abs() * 0.085 - 0.006 - 0.004 * smoothstep(0.3, 1.0, x),
+                0.002,
+            ) * smoothstep(1.15, 0.95, x.abs());
+            c = mix(c, Vec3::new(0.12, 0.08, 0.07), lash);
+            let lower_line =
+                gauss((y - lower + 0.05) * 0.085, 0.0025) * smoothstep(1.1, 0.7, x.abs());
+            c = mix(c, Vec3::new(0.55, 0.40, 0.35), 0.6 * lower_line);
+        }
+    }
+    // Hair, streaked along the head.
+    let hair = child_hair(ll);
+    let streak = 0.8 + 0.3 * fbm(Vec3::new(ll.x * 30.0, ll.y * 3.0, 0.0), 3, 23);
+    mix(c, Vec3::new(0.36, 0.22, 0.13) * streak, hair)
+}
+
+/// A child-like head: a cube sphere ([`CHILD_GRID`] quads per face edge, one closed surface) warped into a
+/// large cranium, wide big eyes, a small nose and chin, ears, a hair volume; a painted face and hair.
+pub fn child() -> GeneratedAvatar {
+    let spacing = GridSpacing::CentreWeighted { centre_gain: 2.0 };
+    let mut b = Builder::default();
+    b.cube_sphere(CHILD_GRID, spacing, &child_shape);
+    let texture = paint_cube_texture(spacing, &child_paint, &|_| Vec3::new(0.95, 0.80, 0.70));
+    b.finish(CHILD_NAME, texture)
+}
+
+// ---------------------------------------------------------------------------------------------------------
+// The robot
+
+/// Robot head half-extents (m) and the superellipsoid exponent that rounds its box.
+const ROBOT_HALF_M: Vec3 = Vec3::new(0.075, 0.085, 0.070);
+const ROBOT_EXPONENT: f32 = 8.0;
+/// The robot's eyes on the front plate (cube coordinates x, y) and their radius.
+const ROBOT_EYE: Vec2 = Vec2::new(0.40, 0.18);
+const ROBOT_EYE_RADIUS: f32 = 0.19;
+/// Solid colour patches (UV centres) for the parts outside the cube sphere.
+const PATCH_STALK: Vec2 = Vec2::new(0.3125, 0.8125);
+const PATCH_BALL: Vec2 = Vec2::new(0.4375, 0.8125);
+const PATCH_BOLT: Vec2 = Vec2::new(0.3125, 0.9375);
+
+/// A point of the cube surface on the rounded box: the direction scaled to unit L8 norm.
+fn robot_box(cube: Vec3) -> Vec3 {
+    let d = cube.normalize();
+    let norm = (d.x.abs().powf(ROBOT_EXPONENT)
+        + d.y.abs().powf(ROBOT_EXPONENT)
+        + d.z.abs().powf(ROBOT_EXPONENT))
+    .powf(1.0 / ROBOT_EXPONENT);
+    d / norm
+}
+
+/// Signed distance (negative inside) to a rectangle of half sizes `half` centred at `centre`.
+fn rect_distance(p: Vec2, centre: Vec2, half: Vec2) -> f32 {
+    let q = (p - centre).abs() - half;
+    q.max(Vec2::ZERO).length() + q.x.max(q.y).min(0.0)
+}
+
+fn robot_shape(cube: Vec3) -> Vec3 {
+    let q = robot_box(cube);
+    let mut p = q * ROBOT_HALF_M;
+    let front = smoothstep(0.85, 0.97, q.z);
+    let xy = Vec2::new(q.x, q.y);
+    // Visor band set back, eye lenses domed out of it, mouth grille set back.
+    let visor = inside(
+        rect_distance(xy, Vec2::new(0.0, 0.18), Vec2::new(0.78, 0.28)),
+        0.05,
+    );
+    let mut dz = -0.005 * visor;
+    for side in [-1.0f32, 1.0] {
+        let r = (xy - Vec2::new(side * ROBOT_EYE.x, ROBOT_EYE.y)).length() / ROBOT_EYE_RADIUS;
+        dz += 0.010 * (1.0 - r * r).max(0.0).sqrt();
+    }
+    dz -= 0.004
+        * inside(
+            rect_distance(xy, Vec2::new(0.0, -0.58), Vec2::new(0.42, 0.16)),
+            0.04,
+        );
+    p.z += dz * front;
+    p
+}
+
+fn robot_paint(cube: Vec3) -> Vec3 {
+    let q = robot_box(cube);
+    let brushed = 0.94 + 0.08 * fbm(Vec3::new(q.x * 40.0, q.y * 3.0, q.z * 40.0), 2, 5);
+    let body = Vec3::new(0.22, 0.52, 0.58) * brushed;
+    let plate = Vec3::new(0.80, 0.82, 0.84) * brushed;
+    let seam = Vec3::new(0.08, 0.10, 0.12);
+    let front = smoothstep(0.90, 0.95, q.z);
+    let xy = Vec2::new(q.x, q.y);
+    let plate_d = rect_distance(xy, Vec2::new(0.0, -0.08), Vec2::new(0.86, 0.80));
+    let mut c = mix(body, plate, front * inside(plate_d, 0.01));
+    c = mix(c, seam, front * gauss(plate_d, 0.012));
+    // Seams on the rest of the shell: a band round the head and a ridge over the top.
+    c = mix(c, seam, (1.0 - front) * gauss(q.y - 0.45, 0.012));
+    c = mix(c, seam, smoothstep(0.9, 0.95, q.y) * gauss(q.x, 0.012));
+    // Rivets at the plate corners.
+    for (sx, sy) in [(-1.0f32, -1.0f32), (1.0, -1.0), (-1.0, 1.0), (1.0, 1.0)] {
+        let r = (xy - Vec2::new(sx * 0.76, -0.08 + sy * 0.70)).length();
+        c = mix(
+            c,
+            Vec3::new(0.35, 0.36, 0.38),
+            front * inside(r - 0.035, 0.008),
+        );
+    }
+    // Visor, glowing eyes with dark rims and bright cores.
+    let visor = inside(
+        rect_distance(xy, Vec2::new(0.0, 0.18), Vec2::new(0.78, 0.28)),
+        0.012,
+    );
+    c = mix(c, Vec3::new(0.06, 0.07, 0.10), front * visor);
+    for side in [-1.0f32, 1.0] {
+        let r = (xy - Vec2::new(side * ROBOT_EYE.x, ROBOT_EYE.y)).length();
+        c = mix(
+            c,
+            Vec3::new(0.02, 0.02, 0.03),
+            front * inside(r - ROBOT_EYE_RADIUS, 0.01),
+        );
+        c = mix(
+            c,
+            Vec3::new(0.15, 0.85, 1.0),
+            front * inside(r - 0.8 * ROBOT_EYE_RADIUS, 0.01),
+        );
+        c = mix(
+            c,
+            Vec3::new(0.85, 1.0, 1.0),
+            front * inside(r - 0.3 * ROBOT_EYE_RADIUS, 0.02),
+        );
+    }
+    // Mouth grille: dark slot with five bars.
+    let grille = inside(
+        rect_distance(xy, Vec2::new(0.0, -0.58), Vec2::new(0.42, 0.16)),
+        0.01,
+    );
+    let bars = inside(
+        ((q.y + 0.58) / 0.064)
+            .fract()
+            .abs()
+            .min(1.0 - ((q.y + 0.58) / 0.064).fract().abs())
+            - 0.22,
+        0.08,
+    );
+    c = mix(
+        c,
+        mix(
+            Vec3::new(0.08, 0.08, 0.09),
+            Vec3::new(0.70, 0.72, 0.76),
+            bars,
+        ),
+        front * grille,
+    );
+    // Cheek lights.
+    for side in [-1.0f32, 1.0] {
+        let r = (xy - Vec2::new(side * 0.66, -0.58)).length();
+        c = mix(c, Vec3::new(1.0, 0.55, 0.1), front * inside(r - 0.06, 0.01));
+    }
+    c
+}
+
+fn robot_fill(uv: Vec2) -> Vec3 {
+    let patch = |centre: Vec2| (uv - centre).abs().max_element() < 0.0625;
+    if patch(PATCH_STALK) {
+        Vec3::new(0.45, 0.46, 0.48)
+    } else if patch(PATCH_BALL) {
+        Vec3::new(0.95, 0.22, 0.15)
+    } else if patch(PATCH_BOLT) {
+        Vec3::new(0.30, 0.32, 0.35)
+    } else {
+        Vec3::new(0.22, 0.52, 0.58)
+    }
+}
+
+/// A stylised robot head: a rounded-box cube sphere ([`ROBOT_GRID`] quads per face edge) with a visor, domed
+/// eye lenses and a mouth grille, plus an antenna (stalk and ball) and two ear bolts — five closed pieces.
+pub fn robot() -> GeneratedAvatar {
+    let mut b = Builder::default();
+    b.cube_sphere(ROBOT_GRID, GridSpacing::Uniform, &robot_shape);
+    let top = ROBOT_HALF_M.y;
+    b.cylinder(
+        Vec3::new(0.0, top - 0.004, -0.01),
+        Vec3::new(0.0, top + 0.04, -0.01),
+        0.004,
+        12,
+        PATCH_STALK,
+    );
+    b.ball(Vec3::new(0.0, top + 0.048, -0.01), 0.011, 8, 16, PATCH_BALL);
+    for side in [-1.0f32, 1.0] {
+        let x = side * ROBOT_HALF_M.x;
+        b.cylinder(
+            Vec3::new(x - side * 0.004, 0.0, 0.0),
+            Vec3::new(x + side * 0.016, 0.0, 0.0),
+            0.024,
+            20,
+            PATCH_BOLT,
+        );
+    }
+    let texture = paint_cube_texture(GridSpacing::Uniform, &robot_paint, &robot_fill);
+    b.finish(ROBOT_NAME, texture)
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn centre_weighted_spacing_hits_the_cube_edges_and_doubles_centre_density() {
+        let g = GridSpacing::CentreWeighted { centre_gain: 2.0 };
+        assert!((g.place(1.0) - 1.0).abs() < 1e-6);
+        assert!((g.place(-1.0) + 1.0).abs() < 1e-6);
+        // Near 0: tan(π/4 · s/2) ≈ π/8 · s, half the equal-angle slope π/4.
+        let slope = g.place(1e-3) / 1e-3;
+        assert!((slope - std::f32::consts::PI / 8.0).abs() < 1e-3, "{slope}");
+    }
+
+    #[test]
+    fn cube_sphere_is_closed_with_euler_characteristic_two() {
+        let mut b = Builder::default();
+        let n = 5;
+        b.cube_sphere(n, GridSpacing::Uniform, &|c| c);
+        // 6n² quads → 12n² triangles; V = 6n² + 2 for a closed genus-0 quad grid on the cube.
+        assert_eq!(b.position_triangles.len(), 12 * n * n);
+        assert_eq!(b.positions.len(), 6 * n * n + 2);
+        let mut edges: HashMap<(u32, u32), i32> = HashMap::new();
+        for t in &b.position_triangles {
+            for k in 0..3 {
+                *edges.entry((t[k], t[(k + 1) % 3])).or_default() += 1;
+            }
+        }
+        // Every directed edge appears once and its reverse once: closed and consistently oriented.
+        for (&(a, c), &count) in &edges {
+            assert_eq!(count, 1);
+            assert_eq!(edges.get(&(c, a)), Some(&1));
+        }
+        // Outward: the signed volume of the unit cube (side 2) is +8.
+        let vol: f32 = b
+            .position_triangles
+            .iter()
+            .map(|t| {
+                let [a, c, d] = t.map(|i| b.positions[i as usize]);
+                a.dot(c.cross(d)) / 6.0
+            })
+            .sum();
+        assert!((vol - 8.0).abs() < 1e-4, "{vol}");
+    }
+
+    #[test]
+    fn cylinder_and_ball_are_closed_and_outward() {
+        let mut b = Builder::default();
+        b.cylinder(Vec3::ZERO, Vec3::new(0.0, 2.0, 0.0), 1.0, 64, Vec2::ZERO);
+        let vol_cyl: f32 = b
+            .position_triangles
+            .iter()
+            .map(|t| {
+                let [a, c, d] = t.map(|i| b.positions[i as usize]);
+                a.dot(c.cross(d)) / 6.0
+            })
+            .sum();
+        // Inscribed 64-gon prism: 2 · (64/2) sin(2π/64).
+        let expected = 2.0 * 32.0 * (std::f32::consts::TAU / 64.0).sin();
+        assert!((vol_cyl - expected).abs() < 1e-3, "{vol_cyl} vs {expected}");
+        let mut s = Builder::default();
+        s.ball(Vec3::new(1.0, 2.0, 3.0), 1.0, 32, 64, Vec2::ZERO);
+        let vol_ball: f32 = s
+            .position_triangles
+            .iter()
+            .map(|t| {
+                let [a, c, d] = t.map(|i| s.positions[i as usize] - Vec3::new(1.0, 2.0, 3.0));
+                a.dot(c.cross(d)) / 6.0
+            })
+            .sum();
+        let sphere = 4.0 / 3.0 * std::f32::consts::PI;
+        assert!(vol_ball > 0.97 * sphere && vol_ball < sphere, "{vol_ball}");
+    }
+
+    #[test]
+    fn rect_distance_is_signed_euclidean() {
+        let c = Vec2::new(1.0, 1.0);
+        let h = Vec2::new(2.0, 1.0);
+        assert!((rect_distance(Vec2::new(1.0, 1.0), c, h) + 1.0).abs() < 1e-6);
+        assert!((rect_distance(Vec2::new(6.0, 1.0), c, h) - 3.0).abs() < 1e-6);
+        // Outside a corner: the distance to the corner (3, 2) from (6, 5) is √18.
+        assert!((rect_distance(Vec2::new(6.0, 5.0), c, h) - 18f32.sqrt()).abs() < 1e-6);
+    }
+}
