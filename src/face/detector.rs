@@ -168,20 +168,32 @@ impl FaceDetector {
         Ok(decode_detections(regressors, classificators, &self.anchors, window, &self.params))
     }
 
-    /// All faces in `image`, best first (empty when there is none).
-    ///
-    /// The short-range model finds faces that fill at least ~15 % of its input, so on the whole letterboxed
-    /// frame it misses a face at 1 m in a 1280×720 image (≈ 90 px, 9 px after letterboxing). When the whole
-    /// frame gives nothing, overlapping windows of the frame's short side, then of half of it, are searched
-    /// (1, then 3, then 21 runs at 720p); the first scale that finds a face ends the search. The tracker runs
-    /// this only when it has lost the face.
+    /// All faces in `image`, best first (empty when there is none): the whole frame, and when that finds
+    /// nothing, the windowed search ([`FaceDetector::detect_windowed`]).
     pub fn detect(&mut self, image: &RgbImage) -> Result<Vec<FaceDetection>, FaceError> {
+        let found = self.detect_whole(image)?;
+        if !found.is_empty() {
+            return Ok(found);
+        }
+        self.detect_windowed(image)
+    }
+
+    /// Faces in the whole frame, letterboxed into one detector run.
+    pub fn detect_whole(&mut self, image: &RgbImage) -> Result<Vec<FaceDetection>, FaceError> {
         if image.width == 0 || image.height == 0 {
             return Err(FaceError::EmptyImage);
         }
-        let found = self.detect_in(image, &RotatedRect::letterbox(image.width, image.height))?;
-        if !found.is_empty() {
-            return Ok(found);
+        self.detect_in(image, &RotatedRect::letterbox(image.width, image.height))
+    }
+
+    /// Faces too small for the whole-frame run. The short-range model finds faces that fill at least ~15 %
+    /// of its input, so on the whole letterboxed frame it misses — or worse, mislocates — a face at 1 m in a
+    /// 1280×720 image (≈ 90–130 px, 9–13 px after letterboxing). Overlapping windows of the frame's short
+    /// side, then of half of it, are searched (3, then 21 runs at 720p); the first scale that finds a face
+    /// ends the search.
+    pub fn detect_windowed(&mut self, image: &RgbImage) -> Result<Vec<FaceDetection>, FaceError> {
+        if image.width == 0 || image.height == 0 {
+            return Err(FaceError::EmptyImage);
         }
         let short = image.width.min(image.height) as f32;
         for side in [short, short / 2.0] {

@@ -82,9 +82,12 @@ fn landmarks_and_blendshapes(
     Ok((landmarks, Some(blendshapes)))
 }
 
-/// Still-image mode: detect, then landmarks in the best detection's region.
-pub fn find_face(models: &mut FaceModels, image: &RgbImage) -> Result<StillResult, FaceError> {
-    let detections = models.detector.detect(image)?;
+/// Landmarks in the best detection's region, if the landmarker agrees it holds a face.
+fn face_in_best(
+    models: &mut FaceModels,
+    image: &RgbImage,
+    detections: Vec<FaceDetection>,
+) -> Result<StillResult, FaceError> {
     let Some(best) = detections.first() else {
         return Ok(StillResult { detections, face: None, presence: None });
     };
@@ -92,6 +95,23 @@ pub fn find_face(models: &mut FaceModels, image: &RgbImage) -> Result<StillResul
     let presence = Some(landmarks.presence);
     let face = blendshapes.map(|blendshapes| FaceObservation { detection: Some(best.clone()), landmarks, blendshapes });
     Ok(StillResult { detections, face, presence })
+}
+
+/// Still-image mode: detect, then landmarks in the best detection's region. When the whole-frame detection
+/// is not confirmed by the landmarker (a small face in a wide frame is found at the wrong place or size
+/// there), the windowed search gets a second chance.
+pub fn find_face(models: &mut FaceModels, image: &RgbImage) -> Result<StillResult, FaceError> {
+    let whole = models.detector.detect_whole(image)?;
+    let had_whole = !whole.is_empty();
+    let result = face_in_best(models, image, whole)?;
+    if result.face.is_some() {
+        return Ok(result);
+    }
+    let windowed = models.detector.detect_windowed(image)?;
+    if windowed.is_empty() && had_whole {
+        return Ok(result);
+    }
+    face_in_best(models, image, windowed)
 }
 
 /// Video mode: follows one face from frame to frame.
