@@ -170,6 +170,9 @@ pub struct RecordArgs {
     /// Stop after this many captures.
     #[arg(long)]
     pub frames: Option<u64>,
+    /// zstd level of the chunks: 1 keeps up with a live camera; up to 19 for smaller offline takes.
+    #[arg(long, default_value_t = vfa_replay::mcap::DEFAULT_ZSTD_LEVEL)]
+    pub zstd_level: u32,
 }
 
 #[derive(Debug, Args)]

@@ -10,7 +10,7 @@ pub fn record(args: &RecordArgs) -> anyhow::Result<()> {
     let mut backend = super::open_source(&args.source, "max")?;
     let info = backend.info().clone();
     let calibration = backend.calibration().clone();
-    let mut writer = McapWriter::create(&args.out, &info, &calibration)
+    let mut writer = McapWriter::create_with_level(&args.out, &info, &calibration, args.zstd_level)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
     backend.start()?;
     let mut written = 0u64;

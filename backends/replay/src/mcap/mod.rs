@@ -31,7 +31,7 @@ mod writer;
 mod tests;
 
 pub use reader::McapReader;
-pub use writer::{McapWriter, RecordingSummary, CHUNK_TARGET_BYTES};
+pub use writer::{McapWriter, RecordingSummary, CHUNK_TARGET_BYTES, DEFAULT_ZSTD_LEVEL};
 
 use vfa_backend::{Capture, Image, ImuSample};
 

@@ -16,7 +16,7 @@ use vfa_backend::{
 
 use super::records::RecordCursor;
 use super::schema::{self, ChannelSpec};
-use super::writer::{write_preamble, CaptureWriter};
+use super::writer::{write_preamble, CaptureWriter, DEFAULT_ZSTD_LEVEL};
 use super::{captures_identical, McapReader, McapWriter};
 use crate::source::RecordingReader;
 
@@ -150,7 +150,7 @@ fn captures(count: u64, width: u32, height: u32) -> Vec<Capture> {
 
 /// A recording in memory, closing chunks after `chunk_target` bytes.
 fn record(captures: &[Capture], info: &DeviceInfo, calibration: &Calibration, chunk_target: u64) -> Vec<u8> {
-    let mut writer = CaptureWriter::new(Cursor::new(Vec::new()), info, calibration).unwrap().with_chunk_target(chunk_target);
+    let mut writer = CaptureWriter::new(Cursor::new(Vec::new()), info, calibration, DEFAULT_ZSTD_LEVEL).unwrap().with_chunk_target(chunk_target);
     for c in captures {
         writer.write_capture(c).unwrap();
     }
@@ -617,7 +617,7 @@ fn out_of_order_and_doubled_captures_are_rejected() {
 
 #[test]
 fn writer_rejects_images_the_reader_would_reject() {
-    let mut writer = CaptureWriter::new(Cursor::new(Vec::new()), &device_info(4, 2), &calibration(None)).unwrap();
+    let mut writer = CaptureWriter::new(Cursor::new(Vec::new()), &device_info(4, 2), &calibration(None), DEFAULT_ZSTD_LEVEL).unwrap();
     let ts = Timestamp::default();
     let short = Capture { depth: Some(Image { format: PixelFormat::Depth16, width: 4, height: 2, data: vec![0; 15], timestamp: ts }), ..Capture::default() };
     let e = writer.write_capture(&short).err().unwrap();

@@ -19,8 +19,9 @@ use super::schema::{self, ChannelSpec};
 
 /// Uncompressed bytes after which the current chunk is closed (at the next capture boundary).
 pub const CHUNK_TARGET_BYTES: u64 = 4 << 20;
-/// zstd level 1: fast enough to keep up with a live camera, and still shrinks depth and IR well.
-const ZSTD_LEVEL: u32 = 1;
+/// zstd level 1: fast enough to keep up with a live camera, and still shrinks depth and IR well. Offline
+/// recordings (fixtures, a replay re-encoded) can afford more: level 19 makes noisy NFOV depth ~22 % smaller.
+pub const DEFAULT_ZSTD_LEVEL: u32 = 1;
 
 /// What a finished recording holds.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -44,10 +45,27 @@ pub struct McapWriter {
 impl McapWriter {
     /// Creates `<path>.partial` and writes the device metadata and calibration attachments.
     pub fn create(path: &Path, info: &DeviceInfo, calibration: &Calibration) -> Result<McapWriter, BackendError> {
+        McapWriter::create_with_level(path, info, calibration, DEFAULT_ZSTD_LEVEL)
+    }
+
+    /// [`McapWriter::create`] with another zstd level (1 fast … 19 small; 20–22 are refused as too slow to be
+    /// worth it).
+    pub fn create_with_level(
+        path: &Path,
+        info: &DeviceInfo,
+        calibration: &Calibration,
+        zstd_level: u32,
+    ) -> Result<McapWriter, BackendError> {
+        if !(1..=19).contains(&zstd_level) {
+            return Err(BackendError::new(
+                ErrorKind::InvalidArgument,
+                format!("zstd level {zstd_level} is out of range (1 fast … 19 small)"),
+            ));
+        }
         let partial_path = partial_path(path);
         let file = File::create(&partial_path)
             .map_err(|e| BackendError::io(format!("{}: cannot create recording", partial_path.display()), e))?;
-        let inner = CaptureWriter::new(BufWriter::new(file), info, calibration)
+        let inner = CaptureWriter::new(BufWriter::new(file), info, calibration, zstd_level)
             .map_err(|e| e.context(partial_path.display()))?;
         Ok(McapWriter { path: path.to_path_buf(), partial_path, inner: Some(inner) })
     }
@@ -117,11 +135,11 @@ pub(crate) struct CaptureWriter<W: Write + Seek> {
 }
 
 impl<W: Write + Seek> CaptureWriter<W> {
-    pub(crate) fn new(sink: W, info: &DeviceInfo, calibration: &Calibration) -> Result<Self, BackendError> {
+    pub(crate) fn new(sink: W, info: &DeviceInfo, calibration: &Calibration, zstd_level: u32) -> Result<Self, BackendError> {
         let options = WriteOptions::new()
             .profile(schema::PROFILE)
             .compression(Some(Compression::Zstd))
-            .compression_level(ZSTD_LEVEL)
+            .compression_level(zstd_level)
             // The daemon already runs a thread per stage; compression stays on the writer's thread.
             .compression_threads(0)
             // We close chunks ourselves, only between captures.
