@@ -46,6 +46,42 @@ pub enum Command {
     Landmarks(LandmarksArgs),
     /// Find an avatar's controllers: the face landmarker on its source render, landmarks bound to vertices.
     Controllers(ControllersArgs),
+    /// Generate training data: synthetic actors filmed by the simulated Kinect, through the face front-end.
+    #[cfg(feature = "synth")]
+    SynthDataset(SynthDatasetArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct SynthDatasetArgs {
+    /// Number of synthetic identities (actors).
+    #[arg(long)]
+    pub identities: u64,
+    /// Clips (seeded performances) per identity.
+    #[arg(long)]
+    pub clips: u64,
+    /// Output directory (created; an existing non-empty one needs --force).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Frames per clip.
+    #[arg(long, default_value_t = 48)]
+    pub frames_per_clip: u64,
+    /// Side of the aligned crop in pixels (the network's input size).
+    #[arg(long, default_value_t = 256)]
+    pub size: u32,
+    /// Dataset seed: every identity and performance seed is derived from it.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Identities held out of training (the first K; default max(1, identities/5)).
+    #[arg(long)]
+    pub held_out: Option<u64>,
+    /// Device frame rate (5, 15 or 30, as the Azure Kinect).
+    #[arg(long, default_value_t = 30)]
+    pub fps: u32,
+    /// Write into an existing non-empty --out (files of the same names are replaced).
+    #[arg(long)]
+    pub force: bool,
+    #[command(flatten)]
+    pub inference: InferenceArgs,
 }
 
 #[derive(Debug, Args)]

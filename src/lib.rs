@@ -9,6 +9,7 @@ pub mod capture_facts;
 pub mod cli;
 pub mod color;
 pub mod commands;
+pub mod dataset;
 pub mod depth_stats;
 pub mod face;
 pub mod frames;

@@ -50,6 +50,8 @@ fn main() -> ExitCode {
         Some(Command::Snapshot(args)) => commands::snapshot::snapshot(args).map(|()| false),
         Some(Command::Landmarks(args)) => commands::landmarks::landmarks(args).map(|()| false),
         Some(Command::Controllers(args)) => commands::controllers::controllers(args).map(|()| false),
+        #[cfg(feature = "synth")]
+        Some(Command::SynthDataset(args)) => commands::synth_dataset::synth_dataset(args).map(|()| false),
     };
     match result {
         Ok(false) => ExitCode::from(EXIT_OK),

@@ -14,6 +14,8 @@ pub mod landmarks;
 pub mod record;
 pub mod run;
 pub mod snapshot;
+#[cfg(feature = "synth")]
+pub mod synth_dataset;
 
 use std::path::Path;
 
