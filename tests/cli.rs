@@ -32,19 +32,20 @@ fn default_run_replays_the_shipped_take() {
     let out = vfad(&["--backend", "replay", "--speed", "max"]);
     assert!(out.status.success(), "{}", stderr(&out));
     let text = stdout(&out);
-    assert!(text.contains("summary: 30 captures (0 dropped"), "{text}");
+    // The shipped take: 15 captures (3 s at 5 fps) of the synthetic actor.
+    assert!(text.contains("summary: 15 captures (0 dropped"), "{text}");
     assert!(!text.contains("COLOR DECODE FAILED"), "{text}");
     assert!(Path::new(DEFAULT_TAKE).exists());
 }
 
 #[test]
 fn realtime_replay_takes_the_recorded_time() {
-    // 8 captures at 15 fps span 7/15 s of device time; realtime pacing must not finish much sooner.
+    // 4 captures at 5 fps span 3/5 s of device time; realtime pacing must not finish much sooner.
     let started = std::time::Instant::now();
-    let out = vfad(&["--backend", "replay", "--frames", "8"]);
+    let out = vfad(&["--backend", "replay", "--frames", "4", "--face", "off"]);
     assert!(out.status.success(), "{}", stderr(&out));
-    assert!(started.elapsed().as_secs_f64() >= 7.0 / 15.0 * 0.9, "took {:?}", started.elapsed());
-    assert!(stdout(&out).contains("summary: 8 captures"), "{}", stdout(&out));
+    assert!(started.elapsed().as_secs_f64() >= 3.0 / 5.0 * 0.9, "took {:?}", started.elapsed());
+    assert!(stdout(&out).contains("summary: 4 captures"), "{}", stdout(&out));
 }
 
 #[test]
@@ -191,13 +192,13 @@ fn export_frames_of_the_default_take() {
 
 #[test]
 fn loop_replays_past_the_end() {
-    let out = vfad(&["--backend", "replay", "--speed", "max", "--loop", "--frames", "45", "--json"]);
+    let out = vfad(&["--backend", "replay", "--speed", "max", "--loop", "--frames", "20", "--json", "--face", "off"]);
     assert!(out.status.success(), "{}", stderr(&out));
     let lines: Vec<serde_json::Value> = stdout(&out).lines().map(|l| serde_json::from_str(l).expect("JSON line")).collect();
-    assert_eq!(lines.len(), 46, "45 captures and a summary");
-    // Capture 30 is the first capture again, with the first capture's device time.
-    assert_eq!(lines[30]["device_timestamp_ns"], lines[0]["device_timestamp_ns"]);
-    assert_eq!(lines[45]["summary"]["captures_processed"], 45);
+    assert_eq!(lines.len(), 21, "20 captures and a summary");
+    // Capture 15 is the first capture again, with the first capture's device time.
+    assert_eq!(lines[15]["device_timestamp_ns"], lines[0]["device_timestamp_ns"]);
+    assert_eq!(lines[20]["summary"]["captures_processed"], 20);
 }
 
 #[test]

@@ -13,12 +13,12 @@ fn replay_aligns_every_frame_of_the_default_take_models() {
     assert_eq!(lines.len(), 5, "4 captures and the summary");
     for (i, line) in lines[..4].iter().enumerate() {
         let face = &line["face"];
-        // The take's head is a drawn cartoon face (eyes, mouth); the detector and landmarker take it.
+        // The take is the synthetic actor filmed by the simulated Kinect.
         assert_eq!(face["face_found"], true, "capture {i}: {face}");
         assert_eq!(face["locked_here"], i == 0, "the crop locks on the first frame only");
         assert!(face["error"].is_null());
         let window = face["depth_window_mm"].as_array().unwrap();
-        // The head is at ~0.7 m in front of a wall at 1.4 m.
+        // The actor's face is ~0.6–0.7 m from the colour camera (ground truth: fixtures/takes/default.gt).
         let centre = (window[0].as_f64().unwrap() + window[1].as_f64().unwrap()) / 2.0;
         assert!((650.0..800.0).contains(&centre), "capture {i}: depth window {window:?}");
     }
