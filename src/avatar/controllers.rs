@@ -1,8 +1,9 @@
 //! Controller sets: which source vertex each landmark (controller) is bound to.
 //!
-//! Until the face-landmark detector runs on the avatar render, controllers come from a controller file
-//! (format: `docs/controllers.md`) or, for the MediaPipe canonical face, from the identity map (its vertex
-//! i *is* landmark i). Controllers are bound to vertices, so a controller's rest position is exactly its
+//! Controllers come from a controller file (format: `docs/controllers.md`) — written by `vfad controllers`,
+//! which runs the face landmarker on the avatar render (`landmark_controllers.rs`), or by farthest-point
+//! sampling for avatars it cannot read — or, for the MediaPipe canonical face, from the identity map (its
+//! vertex i *is* landmark i). Controllers are bound to vertices, so a controller's rest position is exactly its
 //! vertex's position.
 
 use std::path::Path;
@@ -61,8 +62,9 @@ pub enum ControllerError {
     Empty { path: String },
     #[error(
         "the avatar has {vertex_count} source vertices and {triangle_count} triangles, which is not the MediaPipe \
-         canonical face; pass a controller file with --controllers until landmark detection on the avatar lands \
-         (format: docs/controllers.md)"
+         canonical face; pass a controller file with --controllers: `vfad controllers --avatar MESH --out FILE` \
+         finds them with the face landmarker, `vfad bake --emit-controllers N` samples them on avatars it cannot \
+         read (format: docs/controllers.md)"
     )]
     NeedsControllerFile { vertex_count: usize, triangle_count: usize },
 }
