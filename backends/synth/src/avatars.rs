@@ -958,42 +958,33 @@ mod tests {
             assert_eq!(edges.get(&(c, a)), Some(&1));
         }
         // Outward: the signed volume of the unit cube (side 2) is +8.
-        let vol: f32 = b
-            .position_triangles
+        let vol = signed_volume(&b);
+        assert!((vol - 8.0).abs() < 1e-4, "{vol}");
+    }
+
+    /// Signed volume of a closed builder mesh (positive when its triangles face outward).
+    fn signed_volume(b: &Builder) -> f32 {
+        b.position_triangles
             .iter()
             .map(|t| {
                 let [a, c, d] = t.map(|i| b.positions[i as usize]);
                 a.dot(c.cross(d)) / 6.0
             })
-            .sum();
-        assert!((vol - 8.0).abs() < 1e-4, "{vol}");
+            .sum()
     }
 
     #[test]
     fn cylinder_and_ball_are_closed_and_outward() {
         let mut b = Builder::default();
         b.cylinder(Vec3::ZERO, Vec3::new(0.0, 2.0, 0.0), 1.0, 64, Vec2::ZERO);
-        let vol_cyl: f32 = b
-            .position_triangles
-            .iter()
-            .map(|t| {
-                let [a, c, d] = t.map(|i| b.positions[i as usize]);
-                a.dot(c.cross(d)) / 6.0
-            })
-            .sum();
+        let vol_cyl = signed_volume(&b);
         // Inscribed 64-gon prism: 2 · (64/2) sin(2π/64).
         let expected = 2.0 * 32.0 * (std::f32::consts::TAU / 64.0).sin();
         assert!((vol_cyl - expected).abs() < 1e-3, "{vol_cyl} vs {expected}");
         let mut s = Builder::default();
         s.ball(Vec3::new(1.0, 2.0, 3.0), 1.0, 32, 64, Vec2::ZERO);
-        let vol_ball: f32 = s
-            .position_triangles
-            .iter()
-            .map(|t| {
-                let [a, c, d] = t.map(|i| s.positions[i as usize] - Vec3::new(1.0, 2.0, 3.0));
-                a.dot(c.cross(d)) / 6.0
-            })
-            .sum();
+        // The volume of a closed mesh does not depend on where it sits.
+        let vol_ball = signed_volume(&s);
         let sphere = 4.0 / 3.0 * std::f32::consts::PI;
         assert!(vol_ball > 0.97 * sphere && vol_ball < sphere, "{vol_ball}");
     }
