@@ -33,6 +33,20 @@ fn die_quietly_on_closed_pipe() {
     }
 }
 
+/// The error and its causes on one line. Some error types (vfa-backend's among them) already print their
+/// source in their own message, so a cause whose text is already there is not repeated.
+fn error_text(error: &anyhow::Error) -> String {
+    let mut text = error.to_string();
+    for cause in error.chain().skip(1) {
+        let cause = cause.to_string();
+        if !text.contains(&cause) {
+            text.push_str(": ");
+            text.push_str(&cause);
+        }
+    }
+    text
+}
+
 fn main() -> ExitCode {
     die_quietly_on_closed_pipe();
     let cli = Cli::parse();
@@ -57,7 +71,7 @@ fn main() -> ExitCode {
         Ok(false) => ExitCode::from(EXIT_OK),
         Ok(true) => ExitCode::from(EXIT_STREAM_ERROR),
         Err(e) => {
-            eprintln!("vfad: error: {e:#}");
+            eprintln!("vfad: error: {}", error_text(&e));
             ExitCode::from(EXIT_FAILURE)
         }
     }
