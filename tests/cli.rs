@@ -214,3 +214,11 @@ fn calibration_json_with_a_missing_field_names_it() {
     let out = vfad(&["inspect", "--calibration", bad.to_str().expect("utf-8")]);
     assert!(stderr(&out).contains("not valid JSON"), "{}", stderr(&out));
 }
+
+#[test]
+fn an_error_names_its_cause_once() {
+    let out = vfad(&["inspect", "/nonexistent/take.mcap"]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = stderr(&out);
+    assert_eq!(err.matches("No such file or directory").count(), 1, "{err}");
+}
