@@ -11,6 +11,7 @@ pub mod calibration;
 mod color;
 mod depth;
 mod host_clock;
+mod layers;
 pub mod rng;
 pub mod scene;
 mod view;
@@ -18,7 +19,7 @@ mod view;
 use glam::{Mat4, Vec3};
 use vfa_backend::calibration::CameraId;
 use vfa_backend::{BackendError, Calibration, Capture, Image, PixelFormat, Timestamp};
-use vfa_geometry::render::{render_into, RenderError, RenderMesh, RenderOutput, RenderSettings};
+use vfa_geometry::render::{RenderError, RenderSettings};
 
 pub use calibration::{
     synthetic_calibration, synthetic_calibration_json, try_synthetic_calibration, SYNTHETIC_SERIAL,
@@ -101,8 +102,6 @@ pub struct KinectSimulator {
     scene: Scene,
     color: ColorPipeline,
     depth: DepthPipeline,
-    color_render: RenderOutput,
-    depth_render: RenderOutput,
     render_settings: RenderSettings,
 }
 
@@ -129,17 +128,26 @@ impl KinectSimulator {
             extrinsics_to_mat4_m(&calibration.extrinsics(CameraId::Color, CameraId::Depth));
         let color_view = LensView::new(&calibration.color.intrinsics, Mat4::IDENTITY, "colour")?;
         let depth_view = LensView::new(&calibration.depth.intrinsics, depth_from_color, "depth")?;
+        let room = Room::new(hash(&[seed, 0x0000_B00D]));
+        let render_settings = RenderSettings::default();
+        // The room is static: both pipelines render it here, once, and only the actor per frame.
+        let color = ColorPipeline::new(color_view, &room, &render_settings)?;
+        let depth = DepthPipeline::new(
+            depth_view,
+            options.depth,
+            options.hexagon,
+            &room,
+            &render_settings,
+        )?;
         Ok(KinectSimulator {
             calibration,
             seed,
             options,
-            room: Room::new(hash(&[seed, 0x0000_B00D])),
+            room,
             scene: Scene::default(),
-            color: ColorPipeline::new(color_view),
-            depth: DepthPipeline::new(depth_view, options.depth, options.hexagon),
-            color_render: RenderOutput::default(),
-            depth_render: RenderOutput::default(),
-            render_settings: RenderSettings::default(),
+            color,
+            depth,
+            render_settings,
             timings: CaptureTimings::default(),
         })
     }
@@ -178,36 +186,26 @@ impl KinectSimulator {
     pub fn capture(&mut self, frame: &ActorFrame, index: u64) -> Result<Capture, SensorError> {
         let mut clock = std::time::Instant::now();
         self.scene.rebuild(frame, &self.room);
-        let mesh = RenderMesh {
-            positions: &self.scene.positions,
-            normals: &[],
-            uvs: &[],
-            colors: &[],
-            triangles: &self.scene.triangles,
-            texture: None,
-        };
         let (scene, room, settings) = (&self.scene, &self.room, &self.render_settings);
         let (color, depth) = (&mut self.color, &mut self.depth);
-        let (color_render, depth_render) = (&mut self.color_render, &mut self.depth_render);
         let timings = &mut self.timings;
         let mut color_rng = Rng::new(hash(&[self.seed, index, 1]));
         let mut depth_rng = Rng::new(hash(&[self.seed, index, 2]));
         let (jpeg, measured) = std::thread::scope(|threads| {
-            let depth_job =
-                threads.spawn(move || -> Result<(depth::DepthFrame, f64), SensorError> {
-                    let mut clock = std::time::Instant::now();
-                    render_into(&mesh, &depth.view.pinhole, settings, depth_render)?;
-                    let measured = depth.measure(depth_render, scene, frame, room, &mut depth_rng);
-                    Ok((measured, ms_since(&mut clock)))
-                });
+            let depth_job = threads.spawn(move || -> Result<f64, SensorError> {
+                let mut clock = std::time::Instant::now();
+                depth.layers.render_actor(scene, &depth.view, settings)?;
+                depth.measure(scene, frame, room, &mut depth_rng);
+                Ok(ms_since(&mut clock))
+            });
             let jpeg = (|| -> Result<Vec<u8>, SensorError> {
-                render_into(&mesh, &color.view.pinhole, settings, color_render)?;
+                color.layers.render_actor(scene, &color.view, settings)?;
                 timings.render_ms = ms_since(&mut clock);
-                color.shade(color_render, scene, frame, room);
+                color.shade(scene, frame, room);
                 timings.shade_ms = ms_since(&mut clock);
-                let rgb = color.resample(&mut color_rng);
+                color.resample(&mut color_rng);
                 timings.resample_ms = ms_since(&mut clock);
-                let jpeg = color.encode_jpeg(&rgb)?;
+                let jpeg = color.encode_jpeg()?;
                 timings.jpeg_ms = ms_since(&mut clock);
                 Ok(jpeg)
             })();
@@ -217,7 +215,7 @@ impl KinectSimulator {
             (jpeg, measured)
         });
         let jpeg = jpeg?;
-        let (measured, depth_ms) = measured??;
+        let depth_ms = measured??;
         self.timings.depth_ms = depth_ms;
 
         let timestamp = Timestamp {
@@ -232,7 +230,7 @@ impl KinectSimulator {
                 PixelFormat::Depth16,
                 dw,
                 dh,
-                &measured.depth_mm,
+                &self.depth.depth_mm,
                 timestamp,
             )?),
             ir: if self.options.with_ir {
@@ -240,7 +238,7 @@ impl KinectSimulator {
                     PixelFormat::Ir16,
                     dw,
                     dh,
-                    &measured.ir,
+                    &self.depth.ir,
                     timestamp,
                 )?)
             } else {
@@ -256,6 +254,7 @@ impl KinectSimulator {
     pub fn color_visibility(&self, points_color_m: &[Vec3], tolerance_m: f32) -> Vec<bool> {
         let intrinsics = &self.calibration.color.intrinsics;
         let view = &self.color.view;
+        let view_layers = &self.color.layers;
         points_color_m
             .iter()
             .map(|p| {
@@ -270,7 +269,7 @@ impl KinectSimulator {
                 let Some(k) = view.nearest_index([p.x / p.z, p.y / p.z]) else {
                     return false;
                 };
-                let surface = self.color_render.depth.get(k).copied().unwrap_or(0.0);
+                let surface = view_layers.depth_at(k);
                 inside && surface > 0.0 && p.z <= surface + tolerance_m
             })
             .collect()

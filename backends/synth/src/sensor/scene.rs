@@ -353,6 +353,14 @@ pub fn albedo(material: Material, uv: Vec2, frame: &ActorFrame, room: &Room) -> 
         Material::Head => {
             sample_bilinear(&frame.texture, frame.texture_size, frame.texture_size, uv)
         }
+        _ => room_albedo(material, uv, room),
+    }
+}
+
+/// Albedo of a point of the room (which needs no frame); black for [`Material::Head`].
+pub fn room_albedo(material: Material, uv: Vec2, room: &Room) -> Vec3 {
+    match material {
+        Material::Head => Vec3::ZERO,
         Material::Wall => room.wall.sample(uv),
         Material::Floor => room.floor.sample(uv),
         Material::Poster => room.poster.sample(uv),
