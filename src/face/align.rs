@@ -51,28 +51,18 @@ struct Lock {
 }
 
 /// Colour pixels covering a crop, clamped to the frame: where depth needs registering.
-#[derive(Clone, Copy, Debug, PartialEq)]
-struct PixelWindow {
-    x0: u32,
-    y0: u32,
-    width: u32,
-    height: u32,
-}
-
-impl PixelWindow {
-    fn covering(crop: &CropBox, frame_width: u32, frame_height: u32) -> Option<PixelWindow> {
-        let x0 = crop.origin.x.floor().max(0.0) as u32;
-        let y0 = crop.origin.y.floor().max(0.0) as u32;
-        let x1 = ((crop.origin.x + crop.side).ceil().max(0.0) as u32).min(frame_width);
-        let y1 = ((crop.origin.y + crop.side).ceil().max(0.0) as u32).min(frame_height);
-        // `then`, not `then_some`: the subtraction must not run when the window is empty.
-        (x1 > x0 && y1 > y0).then(|| PixelWindow { x0, y0, width: x1 - x0, height: y1 - y0 })
-    }
+fn region_covering(crop: &CropBox, frame_width: u32, frame_height: u32) -> Option<ColorRegion> {
+    let x0 = crop.origin.x.floor().max(0.0) as u32;
+    let y0 = crop.origin.y.floor().max(0.0) as u32;
+    let x1 = ((crop.origin.x + crop.side).ceil().max(0.0) as u32).min(frame_width);
+    let y1 = ((crop.origin.y + crop.side).ceil().max(0.0) as u32).min(frame_height);
+    // `then`, not `then_some`: the subtraction must not run when the window is empty.
+    (x1 > x0 && y1 > y0).then(|| ColorRegion { x0, y0, width: x1 - x0, height: y1 - y0 })
 }
 
 /// Registered depth for one window of the colour frame.
 struct DepthWindow<'a> {
-    window: PixelWindow,
+    window: ColorRegion,
     depth_mm: &'a [u16],
 }
 
@@ -165,12 +155,11 @@ impl Aligner {
 
     /// Registers depth onto the crop's window of the colour image only (4–5 ms for a 400² window instead of
     /// ~12 ms for the whole 720p frame).
-    fn register(&mut self, depth_mm: &[u16], window: PixelWindow) -> Result<(), FaceError> {
+    fn register(&mut self, depth_mm: &[u16], region: ColorRegion) -> Result<(), FaceError> {
         let Some(registration) = &self.registration else {
             self.registered.clear();
             return Ok(());
         };
-        let region = ColorRegion { x0: window.x0, y0: window.y0, width: window.width, height: window.height };
         registration
             .register_region_into(depth_mm, region, &mut self.registered)
             .map_err(|e| FaceError::Depth(e.to_string()))
@@ -211,7 +200,7 @@ impl Aligner {
         let Some(mut lock) = self.lock else {
             return Ok(background_frame(frame_id, timestamp_ns, size, depth_mm.is_some(), observation.as_ref()));
         };
-        let window = PixelWindow::covering(&lock.crop, color.width, color.height);
+        let window = region_covering(&lock.crop, color.width, color.height);
         let have_depth = match (depth_mm, window) {
             (Some(depth), Some(window)) if self.registration.is_some() => {
                 self.register(depth, window)?;
@@ -334,7 +323,7 @@ mod tests {
 
     #[test]
     fn depth_window_reads_nearest_pixels_and_zero_outside() {
-        let window = PixelWindow { x0: 10, y0: 20, width: 2, height: 2 };
+        let window = ColorRegion { x0: 10, y0: 20, width: 2, height: 2 };
         let depth = DepthWindow { window, depth_mm: &[1, 2, 3, 4] };
         assert_eq!(depth.at(Vec2::new(10.9, 20.1)), 1);
         assert_eq!(depth.at(Vec2::new(11.5, 21.5)), 4);
@@ -344,7 +333,7 @@ mod tests {
 
     #[test]
     fn median_needs_enough_valid_samples() {
-        let window = PixelWindow { x0: 0, y0: 0, width: 4, height: 1 };
+        let window = ColorRegion { x0: 0, y0: 0, width: 4, height: 1 };
         let depth = DepthWindow { window, depth_mm: &[500, 0, 700, 600] };
         let points: Vec<Vec3> = (0..4).map(|x| Vec3::new(x as f32 + 0.5, 0.5, 0.0)).collect();
         assert_eq!(median_depth_at(&points, &depth), Some(600.0));
@@ -353,10 +342,10 @@ mod tests {
     }
 
     #[test]
-    fn pixel_window_is_clamped_to_the_frame() {
+    fn crop_region_is_clamped_to_the_frame() {
         let crop = CropBox { origin: Vec2::new(-10.5, 5.2), side: 100.0 };
-        assert_eq!(PixelWindow::covering(&crop, 64, 48), Some(PixelWindow { x0: 0, y0: 5, width: 64, height: 43 }));
+        assert_eq!(region_covering(&crop, 64, 48), Some(ColorRegion { x0: 0, y0: 5, width: 64, height: 43 }));
         let outside = CropBox { origin: Vec2::new(100.0, 100.0), side: 10.0 };
-        assert_eq!(PixelWindow::covering(&outside, 64, 48), None);
+        assert_eq!(region_covering(&outside, 64, 48), None);
     }
 }
