@@ -5,6 +5,7 @@
 use std::collections::HashMap;
 
 use glam::{Affine3A, Vec2, Vec3};
+use vfa_geometry::weld::{weld_positions, WeldOptions};
 use vfa_synth::actor::parts::Part;
 use vfa_synth::actor::ActorModel;
 use vfa_synth::canonical::CanonicalFace;
@@ -229,16 +230,7 @@ fn actor_gaze_turns_the_iris_landmarks_shared_data() {
 
 /// Welds vertices at identical positions and returns directed-edge counts.
 fn welded_edges(positions: &[Vec3], triangles: &[[u32; 3]]) -> HashMap<(u32, u32), u32> {
-    let mut first: HashMap<[u32; 3], u32> = HashMap::new();
-    let id: Vec<u32> = positions
-        .iter()
-        .enumerate()
-        .map(|(i, p)| {
-            *first
-                .entry(p.to_array().map(f32::to_bits))
-                .or_insert(i as u32)
-        })
-        .collect();
+    let id = weld_positions(positions, &WeldOptions { relative_tolerance: 0.0 }).map;
     let mut edges = HashMap::new();
     for t in triangles {
         for k in 0..3 {

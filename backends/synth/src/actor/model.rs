@@ -1,8 +1,7 @@
 //! [`ActorModel`]: the shaped head, its rig and albedo, posed per frame into an [`ActorFrame`].
 
-use std::collections::HashMap;
-
 use glam::{Mat3, Vec2, Vec3};
+use vfa_geometry::weld::{weld_positions, WeldOptions};
 
 use super::albedo;
 use super::parts::{self, build_head, HeadMesh, VertexRule};
@@ -21,7 +20,7 @@ pub struct ActorModel {
     rig: Rig,
     texture: std::sync::Arc<Vec<[f32; 3]>>,
     texture_size: u32,
-    /// For each vertex, the first vertex at the same rest position (welds UV seams for normals).
+    /// For each vertex, its welded (position-unique) vertex: UV seams share normals through it.
     weld: Vec<u32>,
 }
 
@@ -54,17 +53,9 @@ impl ActorModel {
             &head,
             identity,
         );
-        let mut first: HashMap<[u32; 3], u32> = HashMap::new();
-        let weld = head
-            .rest
-            .iter()
-            .enumerate()
-            .map(|(i, p)| {
-                *first
-                    .entry(p.to_array().map(f32::to_bits))
-                    .or_insert(i as u32)
-            })
-            .collect();
+        // Exact welding only (tolerance 0): the actor's seam copies are bit-identical, and nearby but distinct
+        // vertices must keep their own normals.
+        let weld = weld_positions(&head.rest, &WeldOptions { relative_tolerance: 0.0 }).map;
         ActorModel {
             head,
             rig,
