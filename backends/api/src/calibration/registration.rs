@@ -948,10 +948,9 @@ mod tests {
         }
     }
 
-    #[test]
-    fn pinhole_registration_is_identical_to_the_reference() {
-        // A pinhole lens is exact in f32 up to rounding of the same products, so fast == reference here
-        // except where a vertex's last bit differs; a translated camera exercises occlusion and edges.
+    /// A pinhole depth camera 30 mm beside a 2× colour camera, looking at a wall with an occluding box and
+    /// holes every 17 columns: occlusion, edges and quads straddling every window edge.
+    fn pinhole_scene() -> (DepthToColor, Vec<u16>) {
         let k = Intrinsics::pinhole(96, 64, 70.0, 70.0, 47.5, 31.5);
         let e = Extrinsics { rotation: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0], translation_mm: [-30.0, 2.0, 4.0] };
         let reg = DepthToColor::new(&Calibration::pinhole(k, Intrinsics::pinhole(192, 128, 140.0, 140.0, 95.5, 63.5), e)).unwrap();
@@ -961,6 +960,14 @@ mod tests {
                 if (30..60).contains(&x) && (20..40).contains(&y) { 600 } else if x % 17 == 0 { 0 } else { 1500 + (y as u16) }
             })
             .collect();
+        (reg, depth)
+    }
+
+    #[test]
+    fn pinhole_registration_is_identical_to_the_reference() {
+        // A pinhole lens is exact in f32 up to rounding of the same products, so fast == reference here
+        // except where a vertex's last bit differs; a translated camera exercises occlusion and edges.
+        let (reg, depth) = pinhole_scene();
         let (valid, same, worst, one_sided) = agreement(&reg, &depth);
         assert!(valid > 10_000, "{valid}");
         assert!(same as f64 >= 0.999 * valid as f64, "{same} of {valid} (worst {worst}, one-sided {one_sided})");
@@ -1020,17 +1027,7 @@ mod tests {
 
     #[test]
     fn pinhole_region_equals_the_full_frame_window() {
-        // The translated-camera scene of `pinhole_registration_is_identical_to_the_reference`: an
-        // occluding box, holes every 17 columns and quads straddling every window edge.
-        let k = Intrinsics::pinhole(96, 64, 70.0, 70.0, 47.5, 31.5);
-        let e = Extrinsics { rotation: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0], translation_mm: [-30.0, 2.0, 4.0] };
-        let reg = DepthToColor::new(&Calibration::pinhole(k, Intrinsics::pinhole(192, 128, 140.0, 140.0, 95.5, 63.5), e)).unwrap();
-        let depth: Vec<u16> = (0..96 * 64)
-            .map(|i| {
-                let (x, y) = (i % 96, i / 96);
-                if (30..60).contains(&x) && (20..40).contains(&y) { 600 } else if x % 17 == 0 { 0 } else { 1500 + (y as u16) }
-            })
-            .collect();
+        let (reg, depth) = pinhole_scene();
         let full = reg.register(&depth).unwrap();
         // A fixed linear congruential sequence of regions, plus every 1-pixel-wide column and row.
         let mut state = 12_345_u32;
