@@ -88,6 +88,34 @@ fn bench_decode(iterations: u32) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Runs a Python reference script (`benches/…`, path relative to the workspace) with the Python named by
+/// `VFAD_BENCH_PYTHON` (default `python3`), single-threaded BLAS unless `threads` says otherwise. Returns
+/// its stdout, or `None` after printing why the reference is skipped and what to install (`needs`).
+pub(crate) fn python_reference(script: &str, args: &[&std::ffi::OsStr], threads: usize, needs: &str) -> Option<Vec<u8>> {
+    let python = std::env::var("VFAD_BENCH_PYTHON").unwrap_or_else(|_| "python3".to_string());
+    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(script);
+    let output = std::process::Command::new(&python)
+        .arg(&script)
+        .args(args)
+        .env("OMP_NUM_THREADS", threads.max(1).to_string())
+        .output();
+    match output {
+        Ok(output) if output.status.success() => Some(output.stdout),
+        Ok(output) => {
+            println!(
+                "reference skipped: {python} could not run {} ({}); `{python} -m pip install {needs}` or set VFAD_BENCH_PYTHON",
+                script.display(),
+                String::from_utf8_lossy(&output.stderr).lines().last().unwrap_or("no message")
+            );
+            None
+        }
+        Err(e) => {
+            println!("reference skipped: cannot run {python}: {e}");
+            None
+        }
+    }
+}
+
 /// Decodes the same frame with Pillow (libjpeg-turbo) through `benches/pillow_jpeg.py`, using the Python
 /// named by `VFAD_BENCH_PYTHON` (default `python3`), and prints the ratio; skipped with a notice when
 /// Pillow is not installed.
@@ -95,19 +123,15 @@ fn pillow_reference(jpeg: &[u8], iterations: u32, ours_ms: f64) -> anyhow::Resul
     let dir = tempfile::tempdir()?;
     let frame = dir.path().join("frame.jpg");
     std::fs::write(&frame, jpeg)?;
-    let python = std::env::var("VFAD_BENCH_PYTHON").unwrap_or_else(|_| "python3".to_string());
-    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/pillow_jpeg.py");
-    let output = std::process::Command::new(&python).arg(&script).arg(&frame).arg(iterations.to_string()).output();
-    match output {
-        Ok(output) if output.status.success() => {
-            let line = String::from_utf8_lossy(&output.stdout).trim().to_string();
-            let median = line.split("median ").nth(1).and_then(|r| r.split(' ').next()).and_then(|v| v.parse::<f64>().ok());
-            println!("reference {line}");
-            if let Some(pillow_ms) = median {
-                println!("ratio pillow/vfad = {:.2}x (above 1: vfad is faster)", pillow_ms / ours_ms);
-            }
+    let iterations = iterations.to_string();
+    let args = [frame.as_os_str(), iterations.as_ref()];
+    if let Some(stdout) = python_reference("benches/pillow_jpeg.py", &args, 1, "pillow") {
+        let line = String::from_utf8_lossy(&stdout).trim().to_string();
+        let median = line.split("median ").nth(1).and_then(|r| r.split(' ').next()).and_then(|v| v.parse::<f64>().ok());
+        println!("reference {line}");
+        if let Some(pillow_ms) = median {
+            println!("ratio pillow/vfad = {:.2}x (above 1: vfad is faster)", pillow_ms / ours_ms);
         }
-        _ => println!("reference skipped: {python} has no Pillow (`{python} -m pip install pillow`, or set VFAD_BENCH_PYTHON)"),
     }
     Ok(())
 }

@@ -8,7 +8,6 @@
 //! the command that installs it.
 
 use std::path::Path;
-use std::process::Command;
 use std::time::Instant;
 
 use anyhow::Context;
@@ -60,24 +59,11 @@ pub fn bench_bake() -> anyhow::Result<()> {
 
 /// Runs potpourri3d on the same OBJ files and prints the ratios.
 fn reference(dir: &Path, ours: &[(usize, f64)]) -> anyhow::Result<()> {
-    let python = std::env::var("VFAD_BENCH_PYTHON").unwrap_or_else(|_| "python3".to_string());
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("geometry/benches/potpourri3d_heat.py");
-    let output = Command::new(&python).arg(&script).arg(dir).env("OMP_NUM_THREADS", "1").output();
-    let output = match output {
-        Ok(output) if output.status.success() => output,
-        Ok(output) => {
-            println!(
-                "reference skipped: {python} could not run potpourri3d ({}); install it with `{python} -m pip install potpourri3d` or set VFAD_BENCH_PYTHON",
-                String::from_utf8_lossy(&output.stderr).lines().last().unwrap_or("no message")
-            );
-            return Ok(());
-        }
-        Err(e) => {
-            println!("reference skipped: cannot run {python}: {e}");
-            return Ok(());
-        }
+    let Some(stdout) = super::bench::python_reference("geometry/benches/potpourri3d_heat.py", &[dir.as_os_str()], 1, "potpourri3d")
+    else {
+        return Ok(());
     };
-    let text = String::from_utf8_lossy(&output.stdout);
+    let text = String::from_utf8_lossy(&stdout);
     for line in text.lines() {
         println!("{line}");
         // "... icosphere N v: factor F s, one source S ms, 468 sources B s = ..."

@@ -6,7 +6,6 @@
 //! frame; alignment also needs the real Azure Kinect calibration and a depth frame from ../shared/data.
 
 use std::path::Path;
-use std::process::Command;
 
 use anyhow::Context;
 
@@ -62,7 +61,7 @@ fn time_graph(graph: &mut Graph, run: &mut PureRun, iterations: u32) -> anyhow::
     Ok(())
 }
 
-fn python_reference(runs: &[PureRun], models_dir: &Path, iterations: u32, threads: usize) -> anyhow::Result<()> {
+fn onnxruntime_reference(runs: &[PureRun], models_dir: &Path, iterations: u32, threads: usize) -> anyhow::Result<()> {
     let dir = tempfile::tempdir()?;
     let mut listing = String::new();
     for run in runs {
@@ -72,30 +71,13 @@ fn python_reference(runs: &[PureRun], models_dir: &Path, iterations: u32, thread
         listing += &format!("{} {} {} {}\n", run.name, models_dir.join(run.file).display(), run.input, shape.join(","));
     }
     std::fs::write(dir.path().join("graphs.txt"), listing)?;
-    let python = std::env::var("VFAD_BENCH_PYTHON").unwrap_or_else(|_| "python3".to_string());
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/onnxruntime_face.py");
-    let output = Command::new(&python)
-        .arg(&script)
-        .arg(dir.path())
-        .arg(iterations.to_string())
-        .arg(threads.to_string())
-        .env("OMP_NUM_THREADS", threads.to_string())
-        .output();
-    let output = match output {
-        Ok(o) if o.status.success() => o,
-        Ok(o) => {
-            println!(
-                "reference skipped: {python} could not run onnxruntime ({}); `{python} -m pip install onnxruntime==1.32.0 numpy` or set VFAD_BENCH_PYTHON",
-                String::from_utf8_lossy(&o.stderr).lines().last().unwrap_or("")
-            );
-            return Ok(());
-        }
-        Err(e) => {
-            println!("reference skipped: cannot run {python}: {e}");
-            return Ok(());
-        }
+    let (iterations, thread_count) = (iterations.to_string(), threads.to_string());
+    let args = [dir.path().as_os_str(), iterations.as_ref(), thread_count.as_ref()];
+    let needs = "onnxruntime==1.32.0 numpy";
+    let Some(stdout) = super::bench::python_reference("benches/onnxruntime_face.py", &args, threads, needs) else {
+        return Ok(());
     };
-    let json: serde_json::Value = serde_json::from_slice(&output.stdout).context("reference output is not JSON")?;
+    let json: serde_json::Value = serde_json::from_slice(&stdout).context("reference output is not JSON")?;
     println!("onnxruntime-python {} on the same graphs and input tensors:", json["onnxruntime"].as_str().unwrap_or("?"));
     for run in runs {
         let theirs = json[run.name]["median_ms"].as_f64().unwrap_or(f64::NAN);
@@ -175,7 +157,7 @@ pub fn bench_face(iterations: u32, inference: &InferenceArgs) -> anyhow::Result<
         let mut graph = runtime.open(Path::new(run.file), contract)?;
         time_graph(&mut graph, run, iterations)?;
     }
-    python_reference(&runs, runtime.models_dir(), iterations, runtime.config().intra_threads)?;
+    onnxruntime_reference(&runs, runtime.models_dir(), iterations, runtime.config().intra_threads)?;
 
     // ---- alignment: 1280×720 colour + NFOV depth, real calibration ------------------------------------------
     let recording = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/k4a/pyk4a-recording/recording.mkv");
