@@ -7,12 +7,11 @@
 use std::path::Path;
 
 use anyhow::Context;
-use glam::Vec2;
 use vfa_backend::Calibration;
 
 use crate::cli::ExportFramesArgs;
 use crate::color::RgbImage;
-use crate::face::landmarks::{FACE_OVAL, LEFT_IRIS_CENTER, LIPS_OUTER, RIGHT_IRIS_CENTER};
+use crate::face::overlay::draw_landmark_points;
 use crate::face::{AlignParams, Aligner, DetectorParams, FaceModelFiles, FaceModels, FaceTracker};
 use crate::frames::AlignedFrame;
 use crate::viz::{write_rgb_png, Canvas};
@@ -32,14 +31,7 @@ fn landmarks_picture(frame: &AlignedFrame) -> Vec<u8> {
     let mut rgb = frame.color_rgb8();
     let size = frame.size as usize;
     if let (Some(points), Some(mut canvas)) = (&frame.landmarks, Canvas::new(&mut rgb, size, size, size)) {
-        let at = |i: usize| points.get(i).map_or(Vec2::NAN, |p| p.truncate());
-        for p in points.iter().take(RIGHT_IRIS_CENTER) {
-            canvas.dot(p.truncate(), 0, [0, 255, 0]);
-        }
-        canvas.polygon(&FACE_OVAL.map(at), [255, 160, 0]);
-        canvas.polygon(&LIPS_OUTER.map(at), [255, 0, 60]);
-        canvas.dot(at(RIGHT_IRIS_CENTER), 1, [0, 255, 255]);
-        canvas.dot(at(LEFT_IRIS_CENTER), 1, [255, 0, 255]);
+        draw_landmark_points(&mut canvas, points, 1);
     }
     rgb
 }

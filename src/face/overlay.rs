@@ -1,7 +1,7 @@
 //! Drawing a found face for people to check: box, region of interest, landmarks (lips, face oval, irises in
 //! their own colours so a mirrored or upside-down result is obvious at a glance).
 
-use glam::Vec2;
+use glam::{Vec2, Vec3};
 
 use super::detector::FaceDetection;
 use super::landmarker::FaceLandmarks;
@@ -28,14 +28,17 @@ pub fn draw_detection(canvas: &mut Canvas<'_>, detection: &FaceDetection) {
 
 pub fn draw_landmarks(canvas: &mut Canvas<'_>, landmarks: &FaceLandmarks, radius: i64) {
     canvas.polygon(&landmarks.roi.corners(), ROI);
-    let point = |i: usize| landmarks.point_2d(i).unwrap_or(Vec2::NAN);
+    draw_landmark_points(canvas, &landmarks.points, radius);
+}
+
+/// The 478 points (x, y in the canvas's pixels): mesh dots, face oval, outer lips, both irises.
+pub fn draw_landmark_points(canvas: &mut Canvas<'_>, points: &[Vec3], radius: i64) {
+    let point = |i: usize| points.get(i).map_or(Vec2::NAN, |p| p.truncate());
     for i in 0..RIGHT_IRIS_CENTER {
         canvas.dot(point(i), radius - 1, MESH);
     }
-    let oval: Vec<Vec2> = FACE_OVAL.iter().map(|&i| point(i)).collect();
-    canvas.polygon(&oval, OVAL);
-    let lips: Vec<Vec2> = LIPS_OUTER.iter().map(|&i| point(i)).collect();
-    canvas.polygon(&lips, LIPS);
+    canvas.polygon(&FACE_OVAL.map(point), OVAL);
+    canvas.polygon(&LIPS_OUTER.map(point), LIPS);
     for i in 468..473 {
         canvas.dot(point(i), radius, RIGHT_IRIS);
     }
