@@ -2,6 +2,7 @@
 //! side by side, controllers as dots on the colour half (green: used, red: hidden, so a rig would drop it).
 
 use anyhow::Context;
+use glam::Vec2;
 use vfa_geometry::render::BACKGROUND;
 
 use crate::avatar::bake::place_controllers;
@@ -9,7 +10,7 @@ use crate::avatar::controllers::ControllerSet;
 use crate::avatar::view::SourceView;
 use crate::cli::SnapshotArgs;
 use crate::commands::bake::{open_avatar, resolve_controllers};
-use crate::viz::write_rgb_png;
+use crate::viz::{write_rgb_png, Canvas};
 
 const USED: [u8; 3] = [40, 230, 60];
 const HIDDEN: [u8; 3] = [240, 40, 40];
@@ -45,27 +46,18 @@ pub fn snapshot(args: &SnapshotArgs) -> anyhow::Result<()> {
         }
     }
     let radius = (args.size / 256).max(1) as i64;
-    let mut dot = |pixel: [f32; 2], color: [u8; 3]| {
-        let (cx, cy) = (pixel[0] as i64, pixel[1] as i64);
-        for y in cy - radius..=cy + radius {
-            for x in cx - radius..=cx + radius {
-                if x >= 0 && y >= 0 && (x as usize) < w && (y as usize) < h {
-                    let at = (y as usize * 2 * w + x as usize) * 3;
-                    image[at..at + 3].copy_from_slice(&color);
-                }
-            }
-        }
-    };
+    // Controllers are drawn on the colour half, the left w columns of the 2w-wide picture.
+    let mut canvas = Canvas::new(&mut image, w, h, 2 * w).context("snapshot buffer has the wrong size")?;
     let (mut used, mut hidden) = (0, 0);
     if let Some(set) = &controllers {
         let (placed, rejected) = place_controllers(&avatar, set, &view);
         for c in &placed {
-            dot(c.source_pixel, USED);
+            canvas.dot(Vec2::from(c.source_pixel), radius, USED);
         }
         for r in &rejected {
             let position = avatar.source.positions.get(r.vertex as usize).copied();
             if let Some(p) = position.and_then(|p| view.camera.project(p)) {
-                dot(p.pixel.to_array(), HIDDEN);
+                canvas.dot(p.pixel, radius, HIDDEN);
             }
         }
         used = placed.len();
