@@ -286,6 +286,13 @@ pub struct BakeArgs {
     /// Distance the controller weights are built on.
     #[arg(long, default_value = "geodesic", value_parser = ["geodesic", "euclidean"])]
     pub metric: String,
+    /// How vertices blend their controllers' motion: the paper's inverse-square weights, or moving least
+    /// squares over the same weights (reproduces linear fields; docs/retarget.md compares them).
+    #[arg(long, default_value = "inverse-square", value_parser = ["inverse-square", "linear-mls"])]
+    pub interpolation: String,
+    /// Gradient ridge of --interpolation linear-mls (scale-free; larger is closer to inverse-square).
+    #[arg(long, value_name = "RIDGE")]
+    pub mls_ridge: Option<f32>,
     /// Render size of the source image (square).
     #[arg(long, default_value_t = 256)]
     pub size: u32,

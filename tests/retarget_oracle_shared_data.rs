@@ -8,7 +8,7 @@ use std::path::Path;
 use vfa_geometry::io::{load_avatar, LoadOptions};
 use vfa_geometry::AvatarMesh;
 use vfad::avatar::sampling::sample_front_controllers;
-use vfad::avatar::{bake_rig, ControllerBinding, ControllerSet, Rig, RigParams, WeightMetric};
+use vfad::avatar::{bake_rig, ControllerBinding, ControllerSet, Interpolation, Rig, RigParams, WeightMetric};
 use vfad::retarget::oracle::{
     cut_mouth, mean_downward, run_case, share_edge, Deformation, FaceLayout, CANONICAL_LOWER_INNER_LIP, CANONICAL_UPPER_INNER_LIP,
 };
@@ -25,45 +25,51 @@ fn load(relative: &str) -> Option<AvatarMesh> {
     Some(load_avatar(&path, &LoadOptions { load_texture: false, ..LoadOptions::default() }).unwrap())
 }
 
-fn bake(avatar: &AvatarMesh, set: &ControllerSet, metric: WeightMetric) -> Rig {
-    bake_rig(avatar, set, &RigParams { metric, ..RigParams::default() }, &|_, _| {}).unwrap()
+fn bake(avatar: &AvatarMesh, set: &ControllerSet, metric: WeightMetric, interpolation: Interpolation) -> Rig {
+    bake_rig(avatar, set, &RigParams { metric, interpolation, ..RigParams::default() }, &|_, _| {}).unwrap()
 }
 
-/// Prints and checks the error table of the three standard deformations.
-fn check_table(name: &str, avatar: &AvatarMesh, set: &ControllerSet, layout: &FaceLayout) {
+/// Runs the three standard deformations for both metrics; returns the relative errors, in the order
+/// (geodesic, euclidean) × [`Deformation::STANDARD`].
+fn run_table(name: &str, avatar: &AvatarMesh, set: &ControllerSet, layout: &FaceLayout, interpolation: Interpolation) -> Vec<(WeightMetric, Deformation, f32)> {
+    let mut table = Vec::new();
     for metric in [WeightMetric::Geodesic, WeightMetric::Euclidean] {
-        let rig = bake(avatar, set, metric);
+        let rig = bake(avatar, set, metric, interpolation);
         for d in Deformation::STANDARD {
             let case = run_case(avatar, &rig, layout, d, &RetargetConfig::default()).unwrap();
             let e = case.error;
             println!(
-                "{name:<10} {metric:<9?} {:<9} mean {:.4} max {:.4} magnitude {:.4} relative {:5.1} % ({} vertices, {} of {} controllers untracked)",
+                "{name:<10} {interpolation:?} {metric:<9?} {:<9} mean {:.4} max {:.4} magnitude {:.4} relative {:5.1} % (facing {:5.1} %; {} vertices, {} of {} controllers untracked)",
                 d.name(),
                 e.mean_error,
                 e.max_error,
                 e.mean_magnitude,
                 100.0 * e.relative,
+                100.0 * case.facing_error.relative,
                 e.measured_vertices,
                 case.mesh.quality.untracked_controllers,
                 case.mesh.quality.total_controllers
             );
             assert!(!case.mesh.quality.face_lost);
             assert!(e.measured_vertices > avatar.source.vertex_count() / 4);
-            // The goal: < 10 % of the deformation's mean magnitude. Measured with the rig defaults (k = 10,
-            // ε = 0.05 h, no smoothing passes, robust rigid fit; docs/retarget.md): canonical 2.9 / 5.5 /
-            // 2.6 %; Suzanne (the shipped 300 controllers) jaw 2.8 %, turn 2.6 %. Suzanne's smile misses
-            // it: 16.0 % geodesic, 15.4 % Euclidean (25.5 % with 150 controllers). Its Gaussian (σ = 0.19)
-            // covers ≈ 400 vertices of which only ≈ 100 are controllers; blending the *true* controller
-            // motion with the same weights already gives 14 %, and half the error is on the lips' grazing
-            // sides, where the sampler's camera-facing rule (cos ≥ 0.3) puts no controllers — 400 or 468
-            // controllers still give 15 %. That bound is the measured value × 1.2, a regression guard, not the goal.
-            let bound = match (name, d) {
-                ("suzanne", Deformation::Smile { .. }) => 0.19,
-                _ => 0.10,
-            };
-            assert!(e.relative < bound, "{name} {metric:?} {}: relative error {:.3} ≥ {bound}", d.name(), e.relative);
+            assert!(case.facing_error.measured_vertices > 0 && case.facing_error.measured_vertices <= e.measured_vertices);
+            table.push((metric, d, e.relative));
         }
     }
+    table
+}
+
+/// Checks the rig defaults' (inverse-square) table against the goal, < 10 % of the deformation's mean
+/// magnitude, except where `misses` names a measured shortfall and its regression bound.
+fn check_table(name: &str, table: &[(WeightMetric, Deformation, f32)], misses: &[(Deformation, f32)]) {
+    for &(metric, d, relative) in table {
+        let bound = misses.iter().find(|(m, _)| *m == d).map_or(0.10, |(_, b)| *b);
+        assert!(relative < bound, "{name} {metric:?} {}: relative error {relative:.3} ≥ {bound}", d.name());
+    }
+}
+
+fn smile_of(table: &[(WeightMetric, Deformation, f32)], metric: WeightMetric) -> f32 {
+    table.iter().find(|(m, d, _)| *m == metric && matches!(d, Deformation::Smile { .. })).map(|t| t.2).unwrap()
 }
 
 #[test]
@@ -71,7 +77,10 @@ fn oracle_canonical_face_shared_data() {
     let Some(avatar) = load(CANONICAL) else { return };
     let layout = FaceLayout::canonical_face(&avatar.source.positions).unwrap();
     let set = ControllerSet::identity(avatar.source.vertex_count());
-    check_table("canonical", &avatar, &set, &layout);
+    // Measured (rig defaults: k = 10, ε = 0.05 h, no smoothing passes, robust rigid fit; docs/retarget.md):
+    // jaw open 2.9 %, smile 5.5 %, head turn 2.6 %. MLS (untracked controllers imputed): 2.3 / 5.8 / 2.7 %.
+    check_table("canonical", &run_table("canonical", &avatar, &set, &layout, Interpolation::InverseSquare), &[]);
+    check_table("canonical", &run_table("canonical", &avatar, &set, &layout, Interpolation::LINEAR_MLS), &[]);
 }
 
 #[test]
@@ -81,7 +90,22 @@ fn oracle_suzanne_shared_data() {
     // The shipped controller file (docs/controllers.md), so the oracle measures the rig users get.
     let set = ControllerSet::load(Path::new(SUZANNE_CONTROLLERS)).unwrap();
     assert_eq!(set.controllers.len(), 300);
-    check_table("suzanne", &avatar, &set, &layout);
+    // Jaw open 2.8 %, head turn 2.6 % meet the goal. The smile misses it: 16.0 % geodesic, 15.4 %
+    // Euclidean (11.1 % over the camera-facing vertices). Its Gaussian (σ = 0.19) is barely wider than
+    // the controller spacing; blending the *true* controller motion with the same weights already gives
+    // 14 %, and 45 % of the error is on vertices the source render sees at grazing angles (cos < 0.2),
+    // where no controller can be placed (a set sampled down to cos ≥ 0.15 gives jaw open 32 %: flow and
+    // depth there are unreliable). The bound is the measured value × 1.2, a regression guard, not the goal.
+    let shepard = run_table("suzanne", &avatar, &set, &layout, Interpolation::InverseSquare);
+    check_table("suzanne", &shepard, &[(Deformation::Smile { amount: 0.03 }, 0.19)]);
+    // Linear-precision MLS over the same weights: smile 10.8 % (7.7 % facing), jaw open 2.5 %, head turn
+    // 2.9 %. Still a miss on the smile, with the same × 1.2 regression bound.
+    let mls = run_table("suzanne", &avatar, &set, &layout, Interpolation::LINEAR_MLS);
+    check_table("suzanne", &mls, &[(Deformation::Smile { amount: 0.03 }, 0.13)]);
+    for metric in [WeightMetric::Geodesic, WeightMetric::Euclidean] {
+        let (a, b) = (smile_of(&shepard, metric), smile_of(&mls, metric));
+        assert!(b < 0.8 * a, "{metric:?}: MLS smile {b:.3} is not well below inverse-square {a:.3}");
+    }
 }
 
 #[test]
@@ -108,7 +132,7 @@ fn wave_lip_euclidean_not_geodesic_shared_data() {
     let mut ratios = Vec::new();
     println!("wave lip (canonical face, mouth cut, jaw open 0.2 rad): mean downward motion of the inner lips");
     for metric in [WeightMetric::Geodesic, WeightMetric::Euclidean] {
-        let rig = bake(&cut, &set, metric);
+        let rig = bake(&cut, &set, metric, Interpolation::InverseSquare);
         let case = run_case(&cut, &rig, &layout, Deformation::JawOpen { angle_rad: 0.2 }, &RetargetConfig::default()).unwrap();
         let (true_up, true_low) = (mean_downward(rest, &case.truth, &upper), mean_downward(rest, &case.truth, &lower));
         let (up, low) = (mean_downward(rest, &case.mesh.positions, &upper), mean_downward(rest, &case.mesh.positions, &lower));

@@ -14,7 +14,8 @@ use vfa_geometry::AvatarMesh;
 
 use super::cache::rig_key;
 use super::controllers::{ControllerError, ControllerSet};
-use super::rig::{Controller, Rig, RigParams, WeightMetric, RIG_FORMAT_VERSION};
+use super::linear_precision::apply_linear_precision;
+use super::rig::{Controller, Interpolation, Rig, RigParams, WeightMetric, RIG_FORMAT_VERSION};
 use super::smoothing::smoothing_neighbours;
 use super::view::{Hidden, SourceView, ViewError};
 use super::weights::{euclidean_fields, nearest_controllers, regulariser_sq, rigid_component_fallback};
@@ -67,6 +68,14 @@ pub fn check_params(params: &RigParams) -> Result<(), BakeError> {
     }
     if !(params.smoothing_epsilon_in_edge_lengths.is_finite() && params.smoothing_epsilon_in_edge_lengths > 0.0) {
         return bad("smoothing_epsilon_in_edge_lengths", params.smoothing_epsilon_in_edge_lengths.to_string(), "finite and > 0");
+    }
+    if let Interpolation::LinearMls { ridge, max_negative_mass } = params.interpolation {
+        if !(ridge.is_finite() && ridge > 0.0) {
+            return bad("interpolation.ridge", ridge.to_string(), "finite and > 0");
+        }
+        if !(max_negative_mass.is_finite() && max_negative_mass >= 0.0) {
+            return bad("interpolation.max_negative_mass", max_negative_mass.to_string(), "finite and >= 0");
+        }
     }
     if !(params.heat_time_factor.is_finite() && params.heat_time_factor > 0.0) {
         return bad("heat_time_factor", params.heat_time_factor.to_string(), "finite and > 0");
@@ -153,6 +162,18 @@ pub fn bake_rig_with_report(
     let reg_sq = regulariser_sq(params.epsilon_in_edge_lengths, h);
     let (mut weights, fallback_vertices) = nearest_controllers(&fields, n, params.controllers_per_vertex, reg_sq);
     drop(fields);
+    if let Interpolation::LinearMls { ridge, max_negative_mass } = params.interpolation {
+        // The fallback vertices get one shared weight set below; MLS would give them an affine field.
+        let mut skip = vec![false; n];
+        fallback_vertices.iter().for_each(|&v| skip[v as usize] = true);
+        let report = apply_linear_precision(&mut weights, &mesh.positions, &controller_positions, f64::from(ridge), f64::from(max_negative_mass), &skip);
+        log::info!(
+            "linear-precision weights on {} vertices ({} with a raised ridge, {} kept inverse-square)",
+            report.vertices,
+            report.raised_ridge,
+            report.kept_inverse_square
+        );
+    }
     rigid_component_fallback(&mut weights, &fallback_vertices, &component, &mesh.positions, &controller_positions, reg_sq);
     if !fallback_vertices.is_empty() {
         log::info!("{} vertices on components no controller reaches use the rigid Euclidean fallback", fallback_vertices.len());
@@ -224,8 +245,9 @@ pub(crate) mod tests {
         ControllerSet::new(vertex_count, "test", bindings)
     }
 
+    /// The paper's inverse-square weights, whose formula the tests below check.
     fn params(metric: WeightMetric) -> RigParams {
-        RigParams { controllers_per_vertex: 3, metric, render_size: 64, ..RigParams::default() }
+        RigParams { controllers_per_vertex: 3, metric, render_size: 64, interpolation: Interpolation::InverseSquare, ..RigParams::default() }
     }
 
     fn weight_of(rig: &Rig, v: u32, landmark: u32) -> f32 {
@@ -288,6 +310,46 @@ pub(crate) mod tests {
     }
 
     #[test]
+    fn linear_mls_keeps_the_controller_sets_and_reproduces_a_linear_field() {
+        let (p, t) = slit_grid(Vec3::ZERO, 0);
+        let a = avatar(p, t);
+        let set = slit_controllers(a.source.vertex_count());
+        let shepard = bake_rig(&a, &set, &params(WeightMetric::Geodesic), &|_, _| {}).unwrap();
+        let mls_params = RigParams { controllers_per_vertex: 4, interpolation: Interpolation::linear_mls(1e-4), ..params(WeightMetric::Geodesic) };
+        let mls = bake_rig(&a, &set, &mls_params, &|_, _| {}).unwrap();
+        let shepard4 = bake_rig(&a, &set, &RigParams { controllers_per_vertex: 4, ..params(WeightMetric::Geodesic) }, &|_, _| {}).unwrap();
+        // Same slots (the metric picks them; only the coefficients change), so the slit still separates.
+        assert_eq!(mls.weights.controller, shepard4.weights.controller);
+        assert_eq!(weight_of(&mls, at(10, 5), 0), 0.0);
+        assert_ne!(mls.key, shepard4.key, "the interpolation is part of the cache key");
+        // A linear translation field t(c) = (0.1·c.x, −0.05·c.y, 0) blended at vertices between the
+        // controllers of the left part: MLS is exact up to the ridge and the bounded-negative-mass rule,
+        // the inverse-square blend is not.
+        let field = |p: Vec3| Vec3::new(0.1 * p.x, -0.05 * p.y, 0.0);
+        let blend = |rig: &Rig, v: usize| -> Vec3 {
+            let k = rig.weights.k;
+            (0..k)
+                .filter(|&s| rig.weights.controller[v * k + s] != UNUSED)
+                .map(|s| field(rig.controllers[rig.weights.controller[v * k + s] as usize].rest_position) * rig.weights.weight[v * k + s])
+                .sum()
+        };
+        let (mut exact, mut err_mls, mut err_shepard) = (0, 0.0f32, 0.0f32);
+        for v in [at(6, 4), at(7, 5), at(6, 6), at(7, 3), at(7, 7)] {
+            let truth = field(mls.rest_positions[v as usize]);
+            let e = (blend(&mls, v as usize) - truth).length();
+            exact += usize::from(e < 1e-3);
+            err_mls += e;
+            err_shepard += (blend(&shepard, v as usize) - truth).length();
+        }
+        assert!(exact >= 4 && err_mls < 0.2 * err_shepard, "MLS {err_mls} ({exact} exact) vs inverse-square {err_shepard}");
+        let k = mls.weights.k;
+        for v in 0..mls.vertex_count {
+            let w = &mls.weights.weight[v * k..v * k + k];
+            assert!((w.iter().sum::<f32>() - 1.0).abs() < 1e-4, "vertex {v}: {w:?}");
+        }
+    }
+
+    #[test]
     fn disconnected_component_gets_the_rigid_fallback() {
         let (mut p, mut t) = slit_grid(Vec3::ZERO, 0);
         // A 2×2-quad patch beside the grid, sharing no vertex with it.
@@ -342,5 +404,7 @@ pub(crate) mod tests {
         assert_eq!(used[0].source_pixel, expected.to_array());
         let bad = RigParams { controllers_per_vertex: 0, ..RigParams::default() };
         assert!(matches!(bake_rig(&a, &set, &bad, &|_, _| {}).unwrap_err(), BakeError::Param { what: "controllers_per_vertex", .. }));
+        let bad = RigParams { interpolation: Interpolation::linear_mls(-1.0), ..RigParams::default() };
+        assert!(matches!(bake_rig(&a, &set, &bad, &|_, _| {}).unwrap_err(), BakeError::Param { what: "interpolation.ridge", .. }));
     }
 }

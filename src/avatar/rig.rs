@@ -6,7 +6,8 @@ use vfa_geometry::camera::Camera;
 
 /// Bump when the layout or meaning of a [`Rig`] changes; cached rigs of another version are re-baked.
 /// 2: ε 0.5 → 0.05, separate smoothing ε (0.1), 0 smoothing passes by default.
-pub const RIG_FORMAT_VERSION: u32 = 2;
+/// 3: `RigParams::interpolation`; the weights may be linear-precision (MLS) coefficients, some negative.
+pub const RIG_FORMAT_VERSION: u32 = 3;
 
 /// Which distance controller weights are built on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -16,6 +17,30 @@ pub enum WeightMetric {
     Geodesic,
     /// Straight-line distance (the ablation that shows the wave-lip artefact).
     Euclidean,
+}
+
+/// How a vertex's displacement is interpolated from its controllers' translations; both are stored as
+/// per-slot coefficients in [`VertexWeights`], so the per-frame blend is the same.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "kind")]
+pub enum Interpolation {
+    /// The paper's: the normalised inverse-square weights themselves (Shepard's method).
+    InverseSquare,
+    /// Moving least squares with a linear basis over the same controllers and weights, gradient ridge
+    /// `ridge` (scale-free), negative coefficient mass at most `max_negative_mass` per vertex;
+    /// `avatar::linear_precision` explains both.
+    LinearMls { ridge: f32, max_negative_mass: f32 },
+}
+
+impl Interpolation {
+    /// MLS with the parameters measured best on the oracle (docs/retarget.md): ridge 0.03 (0.01: Suzanne
+    /// smile 12.3 %, 0.1: 12.1 %, 0.3: 12.9 % with a 0.05 bound), negative mass ≤ 0.25.
+    pub const LINEAR_MLS: Interpolation = Interpolation::linear_mls(0.03);
+
+    /// MLS with gradient ridge `ridge` and the default negative-mass bound, 0.25.
+    pub const fn linear_mls(ridge: f32) -> Interpolation {
+        Interpolation::LinearMls { ridge, max_negative_mass: 0.25 }
+    }
 }
 
 /// Parameters of a bake; part of the cache key.
@@ -29,6 +54,12 @@ pub struct RigParams {
     /// averaged every controller with its neighbours: canonical jaw open 12 % → 3 % error without
     /// smoothing). On the canonical face (h ≈ 0.6 cm) 0.05·h ≈ √1e-3, VFA's raw regulariser.
     pub epsilon_in_edge_lengths: f32,
+    /// Default: the paper's inverse-square blend. [`Interpolation::LINEAR_MLS`] (same controllers, same
+    /// weights, same per-frame cost, linear fields reproduced) is the option for smooth, broad motion:
+    /// oracle Suzanne smile 16.0 → 10.8 % mean error and jaw open 2.8 → 2.5 %, but the geodesic
+    /// wave-lip test 10.7 → 19.9 %, because it extrapolates the mouth corners' motion onto the lips
+    /// beside them (docs/retarget.md has the table).
+    pub interpolation: Interpolation,
     /// Heat-method time step factor m in t = m·h².
     pub heat_time_factor: f64,
     /// Smoothing neighbours per vertex (paper: 10).
@@ -52,6 +83,7 @@ impl Default for RigParams {
             controllers_per_vertex: 10,
             metric: WeightMetric::Geodesic,
             epsilon_in_edge_lengths: 0.05,
+            interpolation: Interpolation::InverseSquare,
             heat_time_factor: 5.0,
             smoothing_neighbours: 10,
             smoothing_epsilon_in_edge_lengths: 0.1,
@@ -96,7 +128,7 @@ impl DepthRange {
 
 /// Per-vertex controller weights, flat: vertex v's k entries are at `v*k .. v*k + k`. Unused slots (a
 /// vertex that sees fewer than k controllers) have index `u32::MAX` and weight 0. Weights of a vertex
-/// sum to 1.
+/// sum to 1; with [`Interpolation::LinearMls`] some may be negative.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 pub struct VertexWeights {
     pub k: usize,

@@ -14,7 +14,7 @@ use crate::avatar::bake::bake_rig_with_report;
 use crate::avatar::cache::{write_rig, CacheOutcome, RigCache};
 use crate::avatar::controllers::ControllerSet;
 use crate::avatar::sampling::sample_front_controllers;
-use crate::avatar::{RigParams, WeightMetric};
+use crate::avatar::{Interpolation, RigParams, WeightMetric};
 use crate::cli::BakeArgs;
 
 /// Loads an avatar, naming the file in errors.
@@ -67,7 +67,13 @@ pub fn bake(args: &BakeArgs) -> anyhow::Result<()> {
     }
     let controllers = resolve_controllers(args.controllers.as_deref(), &avatar)?;
     let metric = if args.metric == "euclidean" { WeightMetric::Euclidean } else { WeightMetric::Geodesic };
-    let params = RigParams { metric, render_size: args.size, ..RigParams::default() };
+    let interpolation = match (args.interpolation.as_str(), args.mls_ridge) {
+        ("linear-mls", None) => Interpolation::LINEAR_MLS,
+        ("linear-mls", Some(ridge)) => Interpolation::linear_mls(ridge),
+        (_, Some(_)) => anyhow::bail!("--mls-ridge applies to --interpolation linear-mls only"),
+        _ => Interpolation::InverseSquare,
+    };
+    let params = RigParams { metric, interpolation, render_size: args.size, ..RigParams::default() };
     let bar = progress_bar();
     let progress = |done: usize, total: usize| {
         bar.set_length(total as u64);
@@ -107,8 +113,8 @@ pub fn bake(args: &BakeArgs) -> anyhow::Result<()> {
     }
     println!("fallback     {} vertices (components no controller reaches; rigid Euclidean fallback)", rig.fallback_vertices.len());
     println!(
-        "weights      {} metric, {} controllers per vertex, {} smoothing neighbours",
-        args.metric, params.controllers_per_vertex, params.smoothing_neighbours
+        "weights      {} metric, {} interpolation, {} controllers per vertex, {} smoothing neighbours",
+        args.metric, args.interpolation, params.controllers_per_vertex, params.smoothing_neighbours
     );
     println!("depth range  {:.4} .. {:.4} (view depth, source render {}x{})", rig.depth_range.near, rig.depth_range.far, args.size, args.size);
     match &outcome {

@@ -1,17 +1,20 @@
 //! `vfad bench retarget`: per-frame retarget time on synthetic 10 k / 100 k-vertex rigs, and the oracle
-//! error table (geodesic vs Euclidean × jaw open / smile / head turn) on the canonical face.
+//! error table (interpolation × geodesic vs Euclidean × jaw open / smile / head turn) on the canonical face
+//! and on Suzanne.
 
 use std::path::Path;
 use std::time::Instant;
 
 use vfa_geometry::io::{load_avatar, LoadOptions};
 
-use crate::avatar::{bake_rig, ControllerSet, RigParams, WeightMetric};
+use crate::avatar::{bake_rig, ControllerSet, Interpolation, RigParams, WeightMetric};
 use crate::retarget::oracle::{run_case, Deformation, FaceLayout};
 use crate::retarget::synthetic::{synthetic_frame, synthetic_rig};
 use crate::retarget::{RetargetConfig, Retargeter};
 
 const CANONICAL: &str = "../shared/data/avatars/mediapipe-canonical-face/canonical_face_model.obj";
+const SUZANNE: &str = "../shared/data/avatars/suzanne/glTF/Suzanne.gltf";
+const SUZANNE_CONTROLLERS: &str = "fixtures/avatars/suzanne.controllers.json";
 
 pub fn bench_retarget(iterations: u32) -> anyhow::Result<()> {
     for vertices in [10_000usize, 100_000] {
@@ -36,31 +39,42 @@ pub fn bench_retarget(iterations: u32) -> anyhow::Result<()> {
             samples[0]
         );
     }
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(CANONICAL);
-    if !path.exists() {
-        println!("oracle table skipped: {} not found (../shared/data is not beside this checkout)", path.display());
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let (canonical, suzanne) = (root.join(CANONICAL), root.join(SUZANNE));
+    if !canonical.exists() || !suzanne.exists() {
+        println!("oracle table skipped: {} or {} not found (../shared/data is not beside this checkout)", canonical.display(), suzanne.display());
         return Ok(());
     }
-    let avatar = load_avatar(&path, &LoadOptions { load_texture: false, ..LoadOptions::default() })?;
-    let layout = FaceLayout::canonical_face(&avatar.source.positions)
-        .ok_or_else(|| anyhow::anyhow!("{} is not the 468-vertex canonical face", path.display()))?;
-    let set = ControllerSet::identity(avatar.source.vertex_count());
-    println!("oracle on the canonical face (468 controllers, rig defaults; error over front-visible vertices, avatar units = cm):");
-    println!("{:<10} {:<10} {:>9} {:>9} {:>10} {:>9}", "weights", "case", "mean", "max", "magnitude", "relative");
-    for metric in [WeightMetric::Geodesic, WeightMetric::Euclidean] {
-        let rig = bake_rig(&avatar, &set, &RigParams { metric, ..RigParams::default() }, &|_, _| {})?;
-        for d in Deformation::STANDARD {
-            let case = run_case(&avatar, &rig, &layout, d, &RetargetConfig::default())?;
-            let e = case.error;
-            println!(
-                "{:<10} {:<10} {:>9.4} {:>9.4} {:>10.4} {:>8.1}%",
-                format!("{metric:?}").to_lowercase(),
-                d.name(),
-                e.mean_error,
-                e.max_error,
-                e.mean_magnitude,
-                100.0 * e.relative
-            );
+    let options = LoadOptions { load_texture: false, ..LoadOptions::default() };
+    let face = load_avatar(&canonical, &options)?;
+    let face_layout = FaceLayout::canonical_face(&face.source.positions)
+        .ok_or_else(|| anyhow::anyhow!("{} is not the 468-vertex canonical face", canonical.display()))?;
+    let face_set = ControllerSet::identity(face.source.vertex_count());
+    let monkey = load_avatar(&suzanne, &options)?;
+    let monkey_layout = FaceLayout::from_mesh(&monkey.source.positions);
+    let monkey_set = ControllerSet::load(&root.join(SUZANNE_CONTROLLERS))?;
+    println!("oracle (rig defaults but the interpolation; error over front-visible vertices, and over those facing the camera, cos ≥ 0.3):");
+    println!("{:<10} {:<15} {:<10} {:<10} {:>9} {:>9} {:>10} {:>9} {:>8}", "avatar", "interpolation", "weights", "case", "mean", "max", "magnitude", "relative", "facing");
+    let meshes = [("canonical", &face, &face_set, &face_layout), ("suzanne", &monkey, &monkey_set, &monkey_layout)];
+    for (name, avatar, set, layout) in meshes {
+        for (interpolation_name, interpolation) in [("inverse-square", Interpolation::InverseSquare), ("linear-mls", Interpolation::LINEAR_MLS)] {
+            for metric in [WeightMetric::Geodesic, WeightMetric::Euclidean] {
+                let rig = bake_rig(avatar, set, &RigParams { metric, interpolation, ..RigParams::default() }, &|_, _| {})?;
+                for d in Deformation::STANDARD {
+                    let case = run_case(avatar, &rig, layout, d, &RetargetConfig::default())?;
+                    let e = case.error;
+                    println!(
+                        "{name:<10} {interpolation_name:<15} {:<10} {:<10} {:>9.4} {:>9.4} {:>10.4} {:>8.1}% {:>7.1}%",
+                        format!("{metric:?}").to_lowercase(),
+                        d.name(),
+                        e.mean_error,
+                        e.max_error,
+                        e.mean_magnitude,
+                        100.0 * e.relative,
+                        100.0 * case.facing_error.relative
+                    );
+                }
+            }
         }
     }
     Ok(())

@@ -48,6 +48,9 @@ pub struct WeightTable<I = u32> {
     pub weight: Vec<f32>,
     /// Slots that were unusable (out of range) in the rig's table, for the log.
     pub dropped_slots: usize,
+    /// The smallest divisor of the renormalisation over tracked controllers: [`MIN_SIGNED_RENORMALISER`]
+    /// for tables with negative coefficients, otherwise the smallest positive f32 (any tracked share).
+    pub min_renormaliser: f32,
 }
 
 impl<I: SlotIndex> WeightTable<I> {
@@ -68,7 +71,8 @@ impl<I: SlotIndex> WeightTable<I> {
                 let (c, wt) = (w.controller.get(i).copied(), w.weight.get(i).copied());
                 index[i] = I::from_u32(self_index(row).min(targets.saturating_sub(1) as u32));
                 match (c, wt) {
-                    (Some(c), Some(wt)) if (c as usize) < targets && wt.is_finite() && wt > 0.0 => {
+                    // Linear-precision (MLS) rigs have some negative coefficients (avatar::linear_precision).
+                    (Some(c), Some(wt)) if (c as usize) < targets && wt.is_finite() && wt != 0.0 => {
                         index[i] = I::from_u32(c);
                         weight[i] = wt;
                         sum += wt;
@@ -78,11 +82,21 @@ impl<I: SlotIndex> WeightTable<I> {
                     _ => {}
                 }
             }
+            let row_weights = &mut weight[row * k..row * k + k];
             if sum > 0.0 {
-                weight[row * k..row * k + k].iter_mut().for_each(|x| *x /= sum);
+                row_weights.iter_mut().for_each(|x| *x /= sum);
+            } else {
+                // Coefficients that cancel out cannot be normalised: the row does not move.
+                row_weights.fill(0.0);
             }
         }
-        WeightTable { k, index, weight, dropped_slots }
+        let min_renormaliser = if weight.iter().any(|&w| w < 0.0) { MIN_SIGNED_RENORMALISER } else { f32::MIN_POSITIVE };
+        WeightTable { k, index, weight, dropped_slots, min_renormaliser }
+    }
+
+    /// Whether some coefficient is negative (a linear-precision MLS rig).
+    pub fn has_negative_weights(&self) -> bool {
+        self.min_renormaliser > f32::MIN_POSITIVE
     }
 
     pub fn rows(&self) -> usize {
@@ -105,7 +119,7 @@ pub fn pack_controllers(translations: &[Vec3A], active: &[f32], out: &mut Vec<Ve
 
 /// Σ over a row's slots of w·c[index], c[index] looked up through `get`.
 #[inline(always)]
-fn accumulate<I: SlotIndex>(idx: &[I], w: &[f32], get: impl Fn(usize) -> Vec4) -> Vec3A {
+fn accumulate<I: SlotIndex>(idx: &[I], w: &[f32], min_renormaliser: f32, get: impl Fn(usize) -> Vec4) -> Vec3A {
     // Two accumulators over alternate slots: one chain of dependent adds (≈ 4 cycles each) per slot was
     // the loop's bound, two halve its length (100 k vertices, 3000 frames: 5.25 → 3.85 s CPU time).
     let (mut even, mut odd) = (Vec4::ZERO, Vec4::ZERO);
@@ -121,11 +135,20 @@ fn accumulate<I: SlotIndex>(idx: &[I], w: &[f32], get: impl Fn(usize) -> Vec4) -
     let acc = even + odd;
     // acc.w = Σ w·a: 1 when every controller is tracked (the table is normalised), 0 when none is.
     if acc.w > 0.0 {
-        Vec3A::from(acc.truncate() / acc.w)
+        Vec3A::from(acc.truncate() / acc.w.max(min_renormaliser))
     } else {
         Vec3A::ZERO
     }
 }
+
+/// In a table with negative (MLS) coefficients the renormalisation over tracked controllers divides by
+/// at least this: dropping a vertex's positive coefficients could otherwise leave a tiny sum of
+/// cancelling terms to divide by, so a vertex that lost more than half its weight is damped toward no
+/// local motion instead of amplified. (The retargeter imputes untracked controllers on such rigs first,
+/// `impute.rs`; this guards the ones with no tracked neighbour.) Inverse-square tables (all weights positive) renormalise over any
+/// tracked share, a convex combination that cannot amplify: flooring them too damped the canonical
+/// face's lips, whose own controllers (≈ 99 % of their weight) were untracked, 2.9 → 4.0 % jaw error.
+pub const MIN_SIGNED_RENORMALISER: f32 = 0.5;
 
 /// Runs `$row` (a closure-like body over `get`) with the fastest lookup into `$c`: for the usual
 /// power-of-two lengths a fixed-size array with the index masked by N − 1, which proves every lookup in
@@ -163,14 +186,14 @@ macro_rules! with_lookup {
     }};
 }
 
-/// δ_v = Σ w·a_c·t_c / Σ w·a_c over the vertex's controllers (`controllers` from
-/// [`pack_controllers`]), i.e. the weights renormalised over the tracked ones; a vertex with no tracked
-/// controller gets 0. Every table index must be < `controllers.len()` (a shorter array panics).
+/// δ_v = Σ w·a_c·t_c / max(Σ w·a_c, `table.min_renormaliser`) over the vertex's controllers (`controllers`
+/// from [`pack_controllers`]), i.e. the weights renormalised over the tracked ones; a vertex with no
+/// tracked controller gets 0. Every table index must be < `controllers.len()` (a shorter array panics).
 pub fn blend<I: SlotIndex>(table: &WeightTable<I>, controllers: &[Vec4], out: &mut [Vec3A]) {
     let k = table.k;
     with_lookup!(controllers, |get| {
         let rows = table.index.chunks_exact(k).zip(table.weight.chunks_exact(k));
-        out.iter_mut().zip(rows).for_each(|(o, (idx, w))| *o = accumulate(idx, w, get));
+        out.iter_mut().zip(rows).for_each(|(o, (idx, w))| *o = accumulate(idx, w, table.min_renormaliser, get));
     })
 }
 
@@ -187,7 +210,7 @@ pub fn blend_pose<I: SlotIndex>(table: &WeightTable<I>, controllers: &[Vec4], re
     out.clear();
     with_lookup!(controllers, |get| {
         let rows = rest.iter().zip(table.index.chunks_exact(k).zip(table.weight.chunks_exact(k)));
-        out.extend(rows.map(|(&r, (idx, w))| Vec3::from(m * (r + accumulate(idx, w, get)) + t)));
+        out.extend(rows.map(|(&r, (idx, w))| Vec3::from(m * (r + accumulate(idx, w, table.min_renormaliser, get)) + t)));
     })
 }
 
@@ -243,6 +266,25 @@ mod tests {
         blend(&t, &packed, &mut out);
         assert!((out[0] - Vec3A::X).length() < 1e-6);
         assert_eq!(out[1], Vec3A::ZERO);
+        // Vertex 0 with only controller 1 (0.375 of its weight) tracked follows it alone.
+        pack_controllers(&tr, &[0.0, 1.0, 1.0], &mut packed);
+        blend(&t, &packed, &mut out);
+        assert!((out[0] - Vec3A::Y).length() < 1e-6, "{}", out[0]);
+        // Signed (MLS) coefficients are kept; a row whose coefficients cancel is zeroed.
+        let signed = table(3, vec![0, 1, 2, 0, 1, 2], vec![0.8, 0.4, -0.2, 0.5, -0.5, 0.0], 2, 3);
+        assert_eq!(&signed.weight[0..3], &[0.8, 0.4, -0.2]);
+        assert_eq!(&signed.weight[3..6], &[0.0, 0.0, 0.0]);
+        assert_eq!(signed.min_renormaliser, MIN_SIGNED_RENORMALISER);
+        pack_controllers(&tr, &[1.0; 3], &mut packed);
+        blend(&signed, &packed, &mut out);
+        assert!((out[0] - Vec3A::new(0.8, 0.4, -0.2)).length() < 1e-6);
+        // Only controller 2 (−0.2) tracked: the sum is negative, the vertex does not move. Only 0 and 2
+        // (0.6 of the weight): renormalised by 0.6. Only 1 (0.4 < 0.5): damped, (0.4·Y)/0.5.
+        for (active, expected) in [([0.0, 0.0, 1.0], Vec3A::ZERO), ([1.0, 0.0, 1.0], Vec3A::new(0.8, 0.0, -0.2) / 0.6), ([0.0, 1.0, 0.0], Vec3A::Y * 0.8)] {
+            pack_controllers(&tr, &active, &mut packed);
+            blend(&signed, &packed, &mut out);
+            assert!((out[0] - expected).length() < 1e-6, "{active:?}: {} vs {expected}", out[0]);
+        }
         // Out-of-range slots are dropped, not trusted.
         let bad = table(1, vec![7], vec![1.0], 1, 3);
         assert_eq!((bad.dropped_slots, bad.weight[0]), (1, 0.0));

@@ -2,13 +2,15 @@
 //! depth to a deformed avatar mesh. Controllers are tracked through Φ (`flow`), lifted to 3-D with the
 //! predicted depth through P⁻¹ (`lift`), screened (`tracking`), filtered over time (`filter`), optionally
 //! split into a global rigid head motion and a local residual (`rigid`), and blended per vertex with the
-//! rig's geodesic weights, then smoothed (`blend`). [`Retargeter`] runs it per frame; `oracle` is the
+//! rig's geodesic weights (untracked controllers imputed from their neighbours first on MLS rigs, `impute`),
+//! then smoothed (`blend`). [`Retargeter`] runs it per frame; `oracle` is the
 //! proof: known deformations rendered, their true flow fed back, the error measured.
 
 pub mod blend;
 pub mod config;
 pub mod filter;
 pub mod flow;
+pub mod impute;
 pub mod lift;
 pub mod oracle;
 pub mod retargeter;

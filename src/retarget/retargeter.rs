@@ -11,6 +11,7 @@ use vfa_geometry::render::RenderOutput;
 use vfa_geometry::Aabb;
 
 use super::blend::{blend, blend_pose, pack_controllers, pose, smooth, WeightTable};
+use super::impute::ControllerNeighbours;
 use super::config::RetargetConfig;
 use super::filter::OneEuroBank;
 use super::flow::FlowField;
@@ -28,6 +29,11 @@ pub struct Retargeter {
     /// Controller weights with `u16` indices (the per-frame blend streams this table; see `blend.rs`).
     weights: WeightTable<u16>,
     smoothing: WeightTable<u32>,
+    /// For signed (MLS) weight tables: whom an untracked controller borrows its motion from (`impute.rs`).
+    neighbours: Option<ControllerNeighbours>,
+    /// Scratch: translations and tracked flags with the imputed controllers filled in.
+    imputed_local: Vec<Vec3A>,
+    imputed_active: Vec<f32>,
     /// Rest positions as `Vec3A`, the blend's layout.
     rest: Vec<Vec3A>,
     /// Scratch: the controllers packed for the blend (`blend::pack_controllers`).
@@ -79,6 +85,7 @@ impl Retargeter {
                 smoothing.dropped_slots
             );
         }
+        let neighbours = weights.has_negative_weights().then(|| ControllerNeighbours::new(rig));
         let bbox = Aabb::from_points(&rig.rest_positions[..n]);
         let passes = config.smoothing_passes.unwrap_or(rig.params.smoothing_passes);
         let lambda = config.smoothing_lambda.unwrap_or(rig.params.smoothing_lambda).clamp(0.0, 1.0);
@@ -87,6 +94,9 @@ impl Retargeter {
             vertex_count: n,
             weights,
             smoothing,
+            neighbours,
+            imputed_local: Vec::new(),
+            imputed_active: Vec::new(),
             rest: rig.rest_positions[..n].iter().map(|&p| Vec3A::from(p)).collect(),
             packed: Vec::new(),
             passes,
@@ -222,7 +232,15 @@ impl Retargeter {
 
     /// Blend `self.local` over the tracked controllers (`self.active`), smooth with passes > 0, and pose.
     fn pose_into(&mut self, rigid: RigidMotion, positions: &mut Vec<Vec3>) {
-        pack_controllers(&self.local, &self.active, &mut self.packed);
+        match &self.neighbours {
+            Some(neighbours) if self.active.iter().any(|&a| a == 0.0) => {
+                self.imputed_local.clone_from(&self.local);
+                self.imputed_active.clone_from(&self.active);
+                neighbours.impute(&mut self.imputed_local, &mut self.imputed_active);
+                pack_controllers(&self.imputed_local, &self.imputed_active, &mut self.packed);
+            }
+            _ => pack_controllers(&self.local, &self.active, &mut self.packed),
+        }
         if self.passes == 0 {
             blend_pose(&self.weights, &self.packed, &self.rest, &rigid, positions);
         } else {
