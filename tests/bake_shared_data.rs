@@ -127,3 +127,34 @@ fn bake_without_controllers_needs_a_file_on_suzanne_shared_data() {
     assert!(stderr(&run).contains("--controllers"), "{}", stderr(&run));
     assert!(!out.exists());
 }
+
+#[test]
+fn bake_linear_mls_rig_differs_and_is_cached_apart_shared_data() {
+    let Some(mesh) = shared_data(SUZANNE) else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let cache = dir.path().join("cache");
+    let bake = |interpolation: &[&str], out: &str| {
+        let out = dir.path().join(out);
+        let mut args = vec!["bake", "--avatar", mesh.to_str().unwrap(), "--controllers", SUZANNE_CONTROLLERS, "--out", out.to_str().unwrap()];
+        args.extend(["--cache-dir", cache.to_str().unwrap()]);
+        args.extend(interpolation);
+        let run = vfad(&args);
+        (run, out)
+    };
+    let (run, plain) = bake(&[], "plain.json");
+    assert!(run.status.success(), "{}", stderr(&run));
+    let (run, mls) = bake(&["--interpolation", "linear-mls"], "mls.json");
+    assert!(run.status.success(), "{}", stderr(&run));
+    // A different rig, not the inverse-square one from the cache.
+    assert!(stdout(&run).contains("cache        miss") && stdout(&run).contains("linear-mls interpolation"), "{}", stdout(&run));
+    let read = |p: &Path| -> serde_json::Value { serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap() };
+    let (plain, mls) = (read(&plain), read(&mls));
+    assert_eq!(plain["weights"]["controller"], mls["weights"]["controller"], "same controllers per vertex");
+    assert_eq!(mls["params"]["interpolation"]["kind"], "linear_mls");
+    let negative = mls["weights"]["weight"].as_array().unwrap().iter().filter(|w| w.as_f64().unwrap() < 0.0).count();
+    assert!(negative > 0, "MLS coefficients include negative ones");
+    // --mls-ridge belongs to linear-mls only.
+    let (run, out) = bake(&["--mls-ridge", "0.1"], "bad.json");
+    assert!(!run.status.success() && stderr(&run).contains("--mls-ridge"), "{}", stderr(&run));
+    assert!(!out.exists());
+}
