@@ -7,6 +7,7 @@ use std::time::Instant;
 
 use vfa_geometry::io::{load_avatar, LoadOptions};
 
+use crate::avatar::linear_precision::apply_linear_precision;
 use crate::avatar::{bake_rig, ControllerSet, Interpolation, RigParams, WeightMetric};
 use crate::retarget::oracle::{run_case, Deformation, FaceLayout};
 use crate::retarget::synthetic::{synthetic_frame, synthetic_rig};
@@ -19,25 +20,32 @@ const SUZANNE_CONTROLLERS: &str = "fixtures/avatars/suzanne.controllers.json";
 pub fn bench_retarget(iterations: u32) -> anyhow::Result<()> {
     for vertices in [10_000usize, 100_000] {
         let rig = synthetic_rig(vertices, 468, 10, 256).ok_or_else(|| anyhow::anyhow!("cannot build the synthetic rig"))?;
-        let frame = synthetic_frame(256, 1);
-        let mut retargeter = Retargeter::new(&rig, RetargetConfig::default());
-        let mut out = retargeter.retarget(&rig, &frame);
-        let mut samples: Vec<f64> = (0..iterations)
-            .map(|_| {
-                let t = Instant::now();
-                retargeter.retarget_into(&rig, &frame, &mut out);
-                t.elapsed().as_secs_f64() * 1e3
-            })
-            .collect();
-        samples.sort_by(f64::total_cmp);
-        println!(
-            "retarget {} vertices, {} controllers, k = 10, {} smoothing passes: median {:.3} ms, best {:.3} ms per frame (single thread)",
-            rig.vertex_count,
-            rig.controllers.len(),
-            rig.params.smoothing_passes,
-            samples[samples.len() / 2],
-            samples[0]
-        );
+        // The same rig with linear-precision coefficients: signed tables take the floored division.
+        let mut mls = rig.clone();
+        let controller_positions: Vec<_> = mls.controllers.iter().map(|c| c.rest_position).collect();
+        apply_linear_precision(&mut mls.weights, &mls.rest_positions, &controller_positions, 0.03, 0.25, &[]);
+        mls.key.push_str("-mls");
+        for (name, rig) in [("inverse-square", &rig), ("linear-mls", &mls)] {
+            let frame = synthetic_frame(256, 1);
+            let mut retargeter = Retargeter::new(rig, RetargetConfig::default());
+            let mut out = retargeter.retarget(rig, &frame);
+            let mut samples: Vec<f64> = (0..iterations)
+                .map(|_| {
+                    let t = Instant::now();
+                    retargeter.retarget_into(rig, &frame, &mut out);
+                    t.elapsed().as_secs_f64() * 1e3
+                })
+                .collect();
+            samples.sort_by(f64::total_cmp);
+            println!(
+                "retarget {} vertices, {} controllers, k = 10, {name}, {} smoothing passes: median {:.3} ms, best {:.3} ms per frame (single thread)",
+                rig.vertex_count,
+                rig.controllers.len(),
+                rig.params.smoothing_passes,
+                samples[samples.len() / 2],
+                samples[0]
+            );
+        }
     }
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let (canonical, suzanne) = (root.join(CANONICAL), root.join(SUZANNE));

@@ -48,9 +48,9 @@ pub struct WeightTable<I = u32> {
     pub weight: Vec<f32>,
     /// Slots that were unusable (out of range) in the rig's table, for the log.
     pub dropped_slots: usize,
-    /// The smallest divisor of the renormalisation over tracked controllers: [`MIN_SIGNED_RENORMALISER`]
-    /// for tables with negative coefficients, otherwise the smallest positive f32 (any tracked share).
-    pub min_renormaliser: f32,
+    /// Whether some coefficient is negative (a linear-precision MLS rig): the renormalisation over
+    /// tracked controllers then divides by at least [`MIN_SIGNED_RENORMALISER`].
+    pub signed: bool,
 }
 
 impl<I: SlotIndex> WeightTable<I> {
@@ -90,13 +90,8 @@ impl<I: SlotIndex> WeightTable<I> {
                 row_weights.fill(0.0);
             }
         }
-        let min_renormaliser = if weight.iter().any(|&w| w < 0.0) { MIN_SIGNED_RENORMALISER } else { f32::MIN_POSITIVE };
-        WeightTable { k, index, weight, dropped_slots, min_renormaliser }
-    }
-
-    /// Whether some coefficient is negative (a linear-precision MLS rig).
-    pub fn has_negative_weights(&self) -> bool {
-        self.min_renormaliser > f32::MIN_POSITIVE
+        let signed = weight.iter().any(|&w| w < 0.0);
+        WeightTable { k, index, weight, dropped_slots, signed }
     }
 
     pub fn rows(&self) -> usize {
@@ -119,7 +114,11 @@ pub fn pack_controllers(translations: &[Vec3A], active: &[f32], out: &mut Vec<Ve
 
 /// Σ over a row's slots of w·c[index], c[index] looked up through `get`.
 #[inline(always)]
-fn accumulate<I: SlotIndex>(idx: &[I], w: &[f32], min_renormaliser: f32, get: impl Fn(usize) -> Vec4) -> Vec3A {
+///
+/// `SIGNED` floors the divisor (see [`MIN_SIGNED_RENORMALISER`]); it is a const parameter so the
+/// inverse-square path keeps the plain division: a runtime floor measured 0.86 against 0.77 ms
+/// (100 k vertices, best of 1000).
+fn accumulate<I: SlotIndex, const SIGNED: bool>(idx: &[I], w: &[f32], get: impl Fn(usize) -> Vec4) -> Vec3A {
     // Two accumulators over alternate slots: one chain of dependent adds (≈ 4 cycles each) per slot was
     // the loop's bound, two halve its length (100 k vertices, 3000 frames: 5.25 → 3.85 s CPU time).
     let (mut even, mut odd) = (Vec4::ZERO, Vec4::ZERO);
@@ -135,7 +134,8 @@ fn accumulate<I: SlotIndex>(idx: &[I], w: &[f32], min_renormaliser: f32, get: im
     let acc = even + odd;
     // acc.w = Σ w·a: 1 when every controller is tracked (the table is normalised), 0 when none is.
     if acc.w > 0.0 {
-        Vec3A::from(acc.truncate() / acc.w.max(min_renormaliser))
+        let divisor = if SIGNED { acc.w.max(MIN_SIGNED_RENORMALISER) } else { acc.w };
+        Vec3A::from(acc.truncate() / divisor)
     } else {
         Vec3A::ZERO
     }
@@ -186,14 +186,23 @@ macro_rules! with_lookup {
     }};
 }
 
-/// δ_v = Σ w·a_c·t_c / max(Σ w·a_c, `table.min_renormaliser`) over the vertex's controllers (`controllers`
-/// from [`pack_controllers`]), i.e. the weights renormalised over the tracked ones; a vertex with no
-/// tracked controller gets 0. Every table index must be < `controllers.len()` (a shorter array panics).
+/// δ_v = Σ w·a_c·t_c / Σ w·a_c over the vertex's controllers (`controllers` from [`pack_controllers`]),
+/// i.e. the weights renormalised over the tracked ones (the divisor floored on signed tables); a vertex
+/// with no tracked controller gets 0. Every table index must be < `controllers.len()` (a shorter array
+/// panics).
 pub fn blend<I: SlotIndex>(table: &WeightTable<I>, controllers: &[Vec4], out: &mut [Vec3A]) {
+    if table.signed {
+        blend_rows::<I, true>(table, controllers, out);
+    } else {
+        blend_rows::<I, false>(table, controllers, out);
+    }
+}
+
+fn blend_rows<I: SlotIndex, const SIGNED: bool>(table: &WeightTable<I>, controllers: &[Vec4], out: &mut [Vec3A]) {
     let k = table.k;
     with_lookup!(controllers, |get| {
         let rows = table.index.chunks_exact(k).zip(table.weight.chunks_exact(k));
-        out.iter_mut().zip(rows).for_each(|(o, (idx, w))| *o = accumulate(idx, w, table.min_renormaliser, get));
+        out.iter_mut().zip(rows).for_each(|(o, (idx, w))| *o = accumulate::<I, SIGNED>(idx, w, get));
     })
 }
 
@@ -205,12 +214,20 @@ pub fn blend<I: SlotIndex>(table: &WeightTable<I>, controllers: &[Vec4], out: &m
 /// quantised weights (half the bytes streamed) measured 1.0 ms — the loop is bound by instructions per
 /// slot (the u16 → f32 conversion adds one), not by memory — so weights stay f32.
 pub fn blend_pose<I: SlotIndex>(table: &WeightTable<I>, controllers: &[Vec4], rest: &[Vec3A], rigid: &RigidMotion, out: &mut Vec<Vec3>) {
+    if table.signed {
+        blend_pose_rows::<I, true>(table, controllers, rest, rigid, out);
+    } else {
+        blend_pose_rows::<I, false>(table, controllers, rest, rigid, out);
+    }
+}
+
+fn blend_pose_rows<I: SlotIndex, const SIGNED: bool>(table: &WeightTable<I>, controllers: &[Vec4], rest: &[Vec3A], rigid: &RigidMotion, out: &mut Vec<Vec3>) {
     let k = table.k;
     let (m, t) = (Mat3A::from_quat(rigid.rotation), Vec3A::from(rigid.translation));
     out.clear();
     with_lookup!(controllers, |get| {
         let rows = rest.iter().zip(table.index.chunks_exact(k).zip(table.weight.chunks_exact(k)));
-        out.extend(rows.map(|(&r, (idx, w))| Vec3::from(m * (r + accumulate(idx, w, table.min_renormaliser, get)) + t)));
+        out.extend(rows.map(|(&r, (idx, w))| Vec3::from(m * (r + accumulate::<I, SIGNED>(idx, w, get)) + t)));
     })
 }
 
@@ -274,7 +291,7 @@ mod tests {
         let signed = table(3, vec![0, 1, 2, 0, 1, 2], vec![0.8, 0.4, -0.2, 0.5, -0.5, 0.0], 2, 3);
         assert_eq!(&signed.weight[0..3], &[0.8, 0.4, -0.2]);
         assert_eq!(&signed.weight[3..6], &[0.0, 0.0, 0.0]);
-        assert_eq!(signed.min_renormaliser, MIN_SIGNED_RENORMALISER);
+        assert!(signed.signed && !t.signed);
         pack_controllers(&tr, &[1.0; 3], &mut packed);
         blend(&signed, &packed, &mut out);
         assert!((out[0] - Vec3A::new(0.8, 0.4, -0.2)).length() < 1e-6);

@@ -85,7 +85,7 @@ impl Retargeter {
                 smoothing.dropped_slots
             );
         }
-        let neighbours = weights.has_negative_weights().then(|| ControllerNeighbours::new(rig));
+        let neighbours = weights.signed.then(|| ControllerNeighbours::new(rig));
         let bbox = Aabb::from_points(&rig.rest_positions[..n]);
         let passes = config.smoothing_passes.unwrap_or(rig.params.smoothing_passes);
         let lambda = config.smoothing_lambda.unwrap_or(rig.params.smoothing_lambda).clamp(0.0, 1.0);
