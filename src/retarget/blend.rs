@@ -112,12 +112,12 @@ pub fn pack_controllers(translations: &[Vec3A], active: &[f32], out: &mut Vec<Ve
     out.resize(out.len().next_power_of_two(), Vec4::ZERO);
 }
 
-/// Σ over a row's slots of w·c[index], c[index] looked up through `get`.
-#[inline(always)]
+/// Σ over a row's slots of w·c[index], c[index] looked up through `get`, renormalised by its a lane.
 ///
 /// `SIGNED` floors the divisor (see [`MIN_SIGNED_RENORMALISER`]); it is a const parameter so the
 /// inverse-square path keeps the plain division: a runtime floor measured 0.86 against 0.77 ms
 /// (100 k vertices, best of 1000).
+#[inline(always)]
 fn accumulate<I: SlotIndex, const SIGNED: bool>(idx: &[I], w: &[f32], get: impl Fn(usize) -> Vec4) -> Vec3A {
     // Two accumulators over alternate slots: one chain of dependent adds (≈ 4 cycles each) per slot was
     // the loop's bound, two halve its length (100 k vertices, 3000 frames: 5.25 → 3.85 s CPU time).
