@@ -11,6 +11,12 @@ use super::view::{SourceView, ViewError};
 /// this: it faces the camera clearly, not at a grazing angle where flow is unreliable.
 pub const MIN_FACING_COSINE: f32 = 0.3;
 
+/// Per source vertex: whether its normal is at cos ≥ [`MIN_FACING_COSINE`] to the direction to `eye`.
+pub fn facing_camera(avatar: &AvatarMesh, eye: Vec3) -> Vec<bool> {
+    let normals = avatar.source.vertex_normals();
+    avatar.source.positions.iter().zip(&normals).map(|(&p, n)| n.dot((eye - p).normalize_or_zero()) >= MIN_FACING_COSINE).collect()
+}
+
 #[derive(Debug, thiserror::Error)]
 pub enum SampleError {
     #[error(transparent)]
@@ -26,14 +32,10 @@ pub enum SampleError {
 /// order.
 pub fn sample_front_controllers(avatar: &AvatarMesh, count: usize, size: u32, note: &str) -> Result<ControllerSet, SampleError> {
     let view = SourceView::new(avatar, size)?;
-    let eye = view.camera.eye();
     let positions = &avatar.source.positions;
-    let normals = avatar.source.vertex_normals();
+    let facing = facing_camera(avatar, view.camera.eye());
     let candidates: Vec<u32> = (0..positions.len())
-        .filter(|&v| {
-            let to_eye = (eye - positions[v]).normalize_or_zero();
-            normals[v].dot(to_eye) >= MIN_FACING_COSINE && view.locate(positions[v]).is_ok()
-        })
+        .filter(|&v| facing[v] && view.locate(positions[v]).is_ok())
         .map(|v| v as u32)
         .collect();
     if candidates.len() < count || count == 0 {

@@ -24,7 +24,7 @@ use vfa_geometry::{AvatarMesh, TriMesh};
 
 use super::config::RetargetConfig;
 use super::retargeter::Retargeter;
-use crate::avatar::sampling::MIN_FACING_COSINE;
+use crate::avatar::sampling::facing_camera;
 use crate::avatar::Rig;
 use crate::frames::{AnimatedFrame, MeshFrame};
 
@@ -394,7 +394,7 @@ pub struct OracleCase {
     pub visible: Vec<bool>,
     pub error: OracleError,
     /// The error over the visible vertices that also face the source camera (cos ≥
-    /// [`MIN_FACING_COSINE`], the controller sampler's rule): grazing vertices get no controllers, since
+    /// `avatar::sampling::MIN_FACING_COSINE`, the controller sampler's rule): grazing vertices get no controllers, since
     /// their flow and depth are unreliable, so there the error measures extrapolation, much as on hidden
     /// ones. Reported beside `error`, which stays the measure the tests bound.
     pub facing_error: OracleError,
@@ -415,13 +415,8 @@ pub fn run_case(avatar: &AvatarMesh, rig: &Rig, layout: &FaceLayout, deformation
     let mesh = retargeter.retarget(rig, &frame);
     let visible = visible_vertices(rig, rest, &rest_render, 0.5 * avatar.source.mean_edge_length());
     let error = measure(rest, &truth, &mesh.positions, &visible);
-    let eye = rig.camera.eye();
-    let normals = avatar.source.vertex_normals();
-    let facing: Vec<bool> = visible
-        .iter()
-        .zip(rest.iter().zip(&normals))
-        .map(|(&seen, (&p, n))| seen && n.dot((eye - p).normalize_or_zero()) >= MIN_FACING_COSINE)
-        .collect();
+    let facing: Vec<bool> = facing_camera(avatar, rig.camera.eye()).iter().zip(&visible).map(|(&f, &seen)| f && seen).collect();
     let facing_error = measure(rest, &truth, &mesh.positions, &facing);
     Ok(OracleCase { deformation, truth, frame, mesh, visible, error, facing_error })
 }
+
