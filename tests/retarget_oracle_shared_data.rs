@@ -10,7 +10,7 @@ use vfa_geometry::AvatarMesh;
 use vfad::avatar::sampling::sample_front_controllers;
 use vfad::avatar::{bake_rig, ControllerBinding, ControllerSet, Interpolation, Rig, RigParams, WeightMetric};
 use vfad::retarget::oracle::{
-    cut_mouth, mean_downward, run_case, share_edge, Deformation, FaceLayout, CANONICAL_LOWER_INNER_LIP, CANONICAL_UPPER_INNER_LIP,
+    cut_mouth, mean_downward, run_case, share_edge, standard_table, Deformation, FaceLayout, CANONICAL_LOWER_INNER_LIP, CANONICAL_UPPER_INNER_LIP,
 };
 use vfad::retarget::RetargetConfig;
 
@@ -25,36 +25,32 @@ fn load(relative: &str) -> Option<AvatarMesh> {
     Some(load_avatar(&path, &LoadOptions { load_texture: false, ..LoadOptions::default() }).unwrap())
 }
 
-fn bake(avatar: &AvatarMesh, set: &ControllerSet, metric: WeightMetric, interpolation: Interpolation) -> Rig {
-    bake_rig(avatar, set, &RigParams { metric, interpolation, ..RigParams::default() }, &|_, _| {}).unwrap()
+fn bake(avatar: &AvatarMesh, set: &ControllerSet, metric: WeightMetric) -> Rig {
+    bake_rig(avatar, set, &RigParams { metric, ..RigParams::default() }, &|_, _| {}).unwrap()
 }
 
 /// Runs the three standard deformations for both metrics; returns the relative errors, in the order
 /// (geodesic, euclidean) × [`Deformation::STANDARD`].
 fn run_table(name: &str, avatar: &AvatarMesh, set: &ControllerSet, layout: &FaceLayout, interpolation: Interpolation) -> Vec<(WeightMetric, Deformation, f32)> {
     let mut table = Vec::new();
-    for metric in [WeightMetric::Geodesic, WeightMetric::Euclidean] {
-        let rig = bake(avatar, set, metric, interpolation);
-        for d in Deformation::STANDARD {
-            let case = run_case(avatar, &rig, layout, d, &RetargetConfig::default()).unwrap();
-            let e = case.error;
-            println!(
-                "{name:<10} {interpolation:?} {metric:<9?} {:<9} mean {:.4} max {:.4} magnitude {:.4} relative {:5.1} % (facing {:5.1} %; {} vertices, {} of {} controllers untracked)",
-                d.name(),
-                e.mean_error,
-                e.max_error,
-                e.mean_magnitude,
-                100.0 * e.relative,
-                100.0 * case.facing_error.relative,
-                e.measured_vertices,
-                case.mesh.quality.untracked_controllers,
-                case.mesh.quality.total_controllers
-            );
-            assert!(!case.mesh.quality.face_lost);
-            assert!(e.measured_vertices > avatar.source.vertex_count() / 4);
-            assert!(case.facing_error.measured_vertices > 0 && case.facing_error.measured_vertices <= e.measured_vertices);
-            table.push((metric, d, e.relative));
-        }
+    for (metric, case) in standard_table(avatar, set, layout, interpolation).unwrap() {
+        let (d, e) = (case.deformation, case.error);
+        println!(
+            "{name:<10} {interpolation:?} {metric:<9?} {:<9} mean {:.4} max {:.4} magnitude {:.4} relative {:5.1} % (facing {:5.1} %; {} vertices, {} of {} controllers untracked)",
+            d.name(),
+            e.mean_error,
+            e.max_error,
+            e.mean_magnitude,
+            100.0 * e.relative,
+            100.0 * case.facing_error.relative,
+            e.measured_vertices,
+            case.mesh.quality.untracked_controllers,
+            case.mesh.quality.total_controllers
+        );
+        assert!(!case.mesh.quality.face_lost);
+        assert!(e.measured_vertices > avatar.source.vertex_count() / 4);
+        assert!(case.facing_error.measured_vertices > 0 && case.facing_error.measured_vertices <= e.measured_vertices);
+        table.push((metric, d, e.relative));
     }
     table
 }
@@ -132,7 +128,7 @@ fn wave_lip_euclidean_not_geodesic_shared_data() {
     let mut ratios = Vec::new();
     println!("wave lip (canonical face, mouth cut, jaw open 0.2 rad): mean downward motion of the inner lips");
     for metric in [WeightMetric::Geodesic, WeightMetric::Euclidean] {
-        let rig = bake(&cut, &set, metric, Interpolation::InverseSquare);
+        let rig = bake(&cut, &set, metric);
         let case = run_case(&cut, &rig, &layout, Deformation::JawOpen { angle_rad: 0.2 }, &RetargetConfig::default()).unwrap();
         let (true_up, true_low) = (mean_downward(rest, &case.truth, &upper), mean_downward(rest, &case.truth, &lower));
         let (up, low) = (mean_downward(rest, &case.mesh.positions, &upper), mean_downward(rest, &case.mesh.positions, &lower));

@@ -8,8 +8,8 @@ use std::time::Instant;
 use vfa_geometry::io::{load_avatar, LoadOptions};
 
 use crate::avatar::linear_precision::apply_linear_precision;
-use crate::avatar::{bake_rig, ControllerSet, Interpolation, RigParams, WeightMetric};
-use crate::retarget::oracle::{run_case, Deformation, FaceLayout};
+use crate::avatar::{ControllerSet, Interpolation};
+use crate::retarget::oracle::{standard_table, FaceLayout};
 use crate::retarget::synthetic::{synthetic_frame, synthetic_rig};
 use crate::retarget::{RetargetConfig, Retargeter};
 
@@ -66,22 +66,18 @@ pub fn bench_retarget(iterations: u32) -> anyhow::Result<()> {
     let meshes = [("canonical", &face, &face_set, &face_layout), ("suzanne", &monkey, &monkey_set, &monkey_layout)];
     for (name, avatar, set, layout) in meshes {
         for (interpolation_name, interpolation) in [("inverse-square", Interpolation::InverseSquare), ("linear-mls", Interpolation::LINEAR_MLS)] {
-            for metric in [WeightMetric::Geodesic, WeightMetric::Euclidean] {
-                let rig = bake_rig(avatar, set, &RigParams { metric, interpolation, ..RigParams::default() }, &|_, _| {})?;
-                for d in Deformation::STANDARD {
-                    let case = run_case(avatar, &rig, layout, d, &RetargetConfig::default())?;
-                    let e = case.error;
-                    println!(
-                        "{name:<10} {interpolation_name:<15} {:<10} {:<10} {:>9.4} {:>9.4} {:>10.4} {:>8.1}% {:>7.1}%",
-                        format!("{metric:?}").to_lowercase(),
-                        d.name(),
-                        e.mean_error,
-                        e.max_error,
-                        e.mean_magnitude,
-                        100.0 * e.relative,
-                        100.0 * case.facing_error.relative
-                    );
-                }
+            for (metric, case) in standard_table(avatar, set, layout, interpolation)? {
+                let e = case.error;
+                println!(
+                    "{name:<10} {interpolation_name:<15} {:<10} {:<10} {:>9.4} {:>9.4} {:>10.4} {:>8.1}% {:>7.1}%",
+                    format!("{metric:?}").to_lowercase(),
+                    case.deformation.name(),
+                    e.mean_error,
+                    e.max_error,
+                    e.mean_magnitude,
+                    100.0 * e.relative,
+                    100.0 * case.facing_error.relative
+                );
             }
         }
     }

@@ -25,7 +25,7 @@ use vfa_geometry::{AvatarMesh, TriMesh};
 use super::config::RetargetConfig;
 use super::retargeter::Retargeter;
 use crate::avatar::sampling::facing_camera;
-use crate::avatar::Rig;
+use crate::avatar::{bake_rig, BakeError, ControllerSet, Interpolation, Rig, RigParams, WeightMetric};
 use crate::frames::{AnimatedFrame, MeshFrame};
 
 /// Inner-lip rings of the MediaPipe canonical face, corner to corner (78 … 308).
@@ -420,3 +420,25 @@ pub fn run_case(avatar: &AvatarMesh, rig: &Rig, layout: &FaceLayout, deformation
     Ok(OracleCase { deformation, truth, frame, mesh, visible, error, facing_error })
 }
 
+/// Why [`standard_table`] could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum TableError {
+    #[error(transparent)]
+    Bake(#[from] BakeError),
+    #[error(transparent)]
+    Render(#[from] RenderError),
+}
+
+/// The error table of the tests and `vfad bench retarget`: for each metric (geodesic, then Euclidean)
+/// a rig baked with the defaults but `interpolation`, run through [`Deformation::STANDARD`] with the
+/// default retarget config.
+pub fn standard_table(avatar: &AvatarMesh, set: &ControllerSet, layout: &FaceLayout, interpolation: Interpolation) -> Result<Vec<(WeightMetric, OracleCase)>, TableError> {
+    let mut table = Vec::new();
+    for metric in [WeightMetric::Geodesic, WeightMetric::Euclidean] {
+        let rig = bake_rig(avatar, set, &RigParams { metric, interpolation, ..RigParams::default() }, &|_, _| {})?;
+        for d in Deformation::STANDARD {
+            table.push((metric, run_case(avatar, &rig, layout, d, &RetargetConfig::default())?));
+        }
+    }
+    Ok(table)
+}
