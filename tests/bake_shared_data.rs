@@ -103,7 +103,7 @@ fn bake_and_snapshot_suzanne_with_shipped_controllers_shared_data() {
     let Some(mesh) = shared_data(SUZANNE) else { return };
     let rig = bake(&mesh, Some(SUZANNE_CONTROLLERS), 2012, 3);
     let n = rig["controllers"].as_array().unwrap().len();
-    assert!((250..=300).contains(&n), "{n} of the 300 controllers used");
+    assert!((400..=468).contains(&n), "{n} of the 468 controllers used");
     snapshot(&mesh, Some(SUZANNE_CONTROLLERS), "snapshot_suzanne.png");
 }
 
@@ -112,7 +112,7 @@ fn suzanne_controller_file_is_reproducible_shared_data() {
     let Some(mesh) = shared_data(SUZANNE) else { return };
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("s.json");
-    let run = vfad(&["bake", "--avatar", mesh.to_str().unwrap(), "--emit-controllers", "300", "--out", out.to_str().unwrap()]);
+    let run = vfad(&["bake", "--avatar", mesh.to_str().unwrap(), "--emit-controllers", "468", "--out", out.to_str().unwrap()]);
     assert!(run.status.success(), "{}", stderr(&run));
     assert_eq!(std::fs::read_to_string(&out).unwrap(), std::fs::read_to_string(SUZANNE_CONTROLLERS).unwrap());
 }

@@ -74,7 +74,7 @@ fn oracle_canonical_face_shared_data() {
     let layout = FaceLayout::canonical_face(&avatar.source.positions).unwrap();
     let set = ControllerSet::identity(avatar.source.vertex_count());
     // Measured (rig defaults: k = 10, ε = 0.05 h, no smoothing passes, robust rigid fit; docs/retarget.md):
-    // jaw open 2.9 %, smile 5.5 %, head turn 2.6 %. MLS (untracked controllers imputed): 2.3 / 5.8 / 2.7 %.
+    // jaw open 2.1 %, smile 1.5 %, head turn 0.8 %. MLS (untracked controllers imputed): 1.4 / 1.6 / 0.9 %.
     check_table("canonical", &run_table("canonical", &avatar, &set, &layout, Interpolation::InverseSquare), &[]);
     check_table("canonical", &run_table("canonical", &avatar, &set, &layout, Interpolation::LINEAR_MLS), &[]);
 }
@@ -85,19 +85,19 @@ fn oracle_suzanne_shared_data() {
     let layout = FaceLayout::from_mesh(&avatar.source.positions);
     // The shipped controller file (docs/controllers.md), so the oracle measures the rig users get.
     let set = ControllerSet::load(Path::new(SUZANNE_CONTROLLERS)).unwrap();
-    assert_eq!(set.controllers.len(), 300);
-    // Jaw open 2.8 %, head turn 2.6 % meet the goal. The smile misses it: 16.0 % geodesic, 15.4 %
-    // Euclidean (11.1 % over the camera-facing vertices). Its Gaussian (σ = 0.19) is barely wider than
-    // the controller spacing; blending the *true* controller motion with the same weights already gives
-    // 14 %, and 45 % of the error is on vertices the source render sees at grazing angles (cos < 0.2),
-    // where no controller can be placed (a set sampled down to cos ≥ 0.15 gives jaw open 32 %: flow and
-    // depth there are unreliable). The bound is the measured value × 1.2, a regression guard, not the goal.
+    assert_eq!(set.controllers.len(), 468);
+    // Jaw open 1.7 %, head turn 2.2 % meet the goal. The smile misses it with the paper's inverse-square
+    // weights: 12.0 % geodesic (6.7 % over the camera-facing vertices). Its Gaussian (σ = 0.19) is
+    // centred on the muzzle's sides, which the source camera sees at grazing angles (cos < 0.2) and
+    // where no controller can be placed (flow and depth there are unreliable): inverse-square weights
+    // hold the motion of the nearest controllers flat across them. The bound is the measured value ×
+    // 1.2, a regression guard, not the goal.
     let shepard = run_table("suzanne", &avatar, &set, &layout, Interpolation::InverseSquare);
-    check_table("suzanne", &shepard, &[(Deformation::Smile { amount: 0.03 }, 0.19)]);
-    // Linear-precision MLS over the same weights: smile 10.8 % (7.7 % facing), jaw open 2.5 %, head turn
-    // 2.9 %. Still a miss on the smile, with the same × 1.2 regression bound.
+    check_table("suzanne", &shepard, &[(Deformation::Smile { amount: 0.03 }, 0.145)]);
+    // Linear-precision MLS over the same geodesic weights meets the goal everywhere: smile 7.2 % (3.9 %
+    // facing), jaw open 1.4 %, head turn 2.5 %.
     let mls = run_table("suzanne", &avatar, &set, &layout, Interpolation::LINEAR_MLS);
-    check_table("suzanne", &mls, &[(Deformation::Smile { amount: 0.03 }, 0.13)]);
+    check_table("suzanne", &mls, &[]);
     for metric in [WeightMetric::Geodesic, WeightMetric::Euclidean] {
         let (a, b) = (smile_of(&shepard, metric), smile_of(&mls, metric));
         assert!(b < 0.8 * a, "{metric:?}: MLS smile {b:.3} is not well below inverse-square {a:.3}");

@@ -24,6 +24,7 @@ use vfa_geometry::{AvatarMesh, TriMesh};
 
 use super::config::RetargetConfig;
 use super::retargeter::Retargeter;
+use super::source_surface::SourceSurface;
 use crate::avatar::sampling::facing_camera;
 use crate::avatar::{bake_rig, BakeError, ControllerSet, Interpolation, Rig, RigParams, WeightMetric};
 use crate::frames::{AnimatedFrame, MeshFrame};
@@ -400,8 +401,8 @@ pub struct OracleCase {
     pub facing_error: OracleError,
 }
 
-/// Runs one deformation through the oracle. The retargeter uses the source render for its old positions
-/// (as the daemon will) and `config` with the temporal filter off: a single frame has no history.
+/// Runs one deformation through the oracle. The retargeter measures translations against the source
+/// render's surface (as the daemon will) and `config` with the temporal filter off: a single frame has no history.
 pub fn run_case(avatar: &AvatarMesh, rig: &Rig, layout: &FaceLayout, deformation: Deformation, config: &RetargetConfig) -> Result<OracleCase, RenderError> {
     let rest = &avatar.source.positions;
     let truth = layout.deform(rest, deformation);
@@ -411,7 +412,10 @@ pub fn run_case(avatar: &AvatarMesh, rig: &Rig, layout: &FaceLayout, deformation
     let mut config = config.clone();
     config.one_euro.enabled = false;
     let mut retargeter = Retargeter::new(rig, config);
-    retargeter.use_source_render(rig, &rest_render);
+    match SourceSurface::new(avatar, rig, &rest_render) {
+        Some(surface) => retargeter.use_source_surface(rig, &rest_render, surface),
+        None => retargeter.use_source_render(rig, &rest_render),
+    }
     let mesh = retargeter.retarget(rig, &frame);
     let visible = visible_vertices(rig, rest, &rest_render, 0.5 * avatar.source.mean_edge_length());
     let error = measure(rest, &truth, &mesh.positions, &visible);

@@ -1,6 +1,7 @@
 //! [`Retargeter`]: one animated frame in, the deformed avatar out (network.md §2.3 per-frame steps).
 //!
-//! Per frame: invert Φ at every controller (`flow.rs`) → lift old and new positions (`lift.rs`) → mark
+//! Per frame: invert Φ at every controller (`flow.rs`) → lift old and new positions (`lift.rs`, or the
+//! translation against the source surface, `source_surface.rs`) → mark
 //! untracked controllers (`tracking.rs`) → One-Euro filter the tracked translations (`filter.rs`) →
 //! optionally fit and remove the global rigid motion (`rigid.rs`) → blend the (residual) translations per
 //! vertex and smooth (`blend.rs`) → re-apply the rigid motion. All buffers live in the struct: no
@@ -17,9 +18,16 @@ use super::filter::OneEuroBank;
 use super::flow::FlowField;
 use super::lift::{animated_view_depth, render_view_depth, Lifter};
 use super::rigid::{fit_rigid, fit_rigid_robust, RigidMotion};
+use super::source_surface::SourceSurface;
 use super::tracking::{mark_jumps, ControllerStatus};
 use crate::avatar::Rig;
 use crate::frames::{AnimatedFrame, MeshFrame, MeshQuality};
+
+/// With a [`SourceSurface`], a pixel's translation farther than this many pixel footprints (at the
+/// middle of the rig's depth range) from its 4×4 block's median is taken for another surface's. Measured
+/// on the oracle's Suzanne smile (468 controllers, inverse-square): no rejection 16.1 %, 1 pixel
+/// 12.3 %, 0.3 pixel 11.7 % but jaw open 1.7 → 1.8 %; 1 keeps the face's own stretch.
+pub const SURFACE_OUTLIER_PIXELS: f32 = 1.0;
 
 /// The retarget state of one rig.
 pub struct Retargeter {
@@ -42,6 +50,9 @@ pub struct Retargeter {
     lambda: f32,
     /// Per controller: the "old" end of its translation (see `lift.rs`), rest positions, source pixels.
     old_positions: Vec<Vec3A>,
+    /// The source render as geometry ([`Retargeter::use_source_surface`]), and how far a pixel's
+    /// translation may lie from its block's median before it counts as another surface's.
+    surface: Option<(SourceSurface, f32)>,
     rest_controllers: Vec<Vec3>,
     source_pixels: Vec<Vec2>,
     /// Rest bounding-box centre (the head centre of `MeshFrame::head_rotation`) and diagonal.
@@ -102,6 +113,7 @@ impl Retargeter {
             passes,
             lambda,
             old_positions: rig.controllers.iter().map(|c| c.rest_position.into()).collect(),
+            surface: None,
             rest_controllers: rig.controllers.iter().map(|c| c.rest_position).collect(),
             source_pixels: rig.controllers.iter().map(|c| Vec2::from(c.source_pixel)).collect(),
             head_centre: if bbox.is_empty() { Vec3::ZERO } else { bbox.center() },
@@ -143,6 +155,18 @@ impl Retargeter {
                 None => rest.into(),
             };
         }
+    }
+
+    /// Measures each controller's translation against the source render's exact surface
+    /// (`source_surface.rs` explains why) instead of its sampled depth: `surface` must be built from
+    /// the render of this rig's avatar with its camera. Also takes the "old" positions from `render`, as
+    /// [`Retargeter::use_source_render`], for the frames where it cannot be used.
+    pub fn use_source_surface(&mut self, rig: &Rig, render: &RenderOutput, surface: SourceSurface) {
+        self.use_source_render(rig, render);
+        let lifter = Lifter::new(&rig.camera, rig.camera.width);
+        let (centre, mid) = (Vec2::new(0.5 * rig.camera.width as f32, 0.5 * rig.camera.height as f32), 0.5 * (rig.depth_range.near + rig.depth_range.far));
+        let pixel = lifter.unproject(centre + Vec2::X, mid).distance(lifter.unproject(centre, mid));
+        self.surface = Some((surface, SURFACE_OUTLIER_PIXELS * pixel));
     }
 
     /// Source-mesh triangles, so output frames carry area-weighted normals (without them `normals` is
@@ -285,10 +309,14 @@ impl Retargeter {
             } else if !flow.contains(inv.pixel) {
                 ControllerStatus::LeftImage
             } else {
-                match animated_view_depth(&frame.depth, size, inv.pixel, &rig.depth_range) {
-                    Some(d) => {
-                        let new = Vec3A::from(lifter.unproject(inv.pixel * scale, d));
-                        self.translation[c] = new - self.old_positions[c];
+                let translation = match &self.surface {
+                    Some((surface, tolerance)) => surface.translation_at(frame, &lifter, &rig.depth_range, inv.pixel, *tolerance).map(Vec3A::from),
+                    None => animated_view_depth(&frame.depth, size, inv.pixel, &rig.depth_range)
+                        .map(|d| Vec3A::from(lifter.unproject(inv.pixel * scale, d)) - self.old_positions[c]),
+                };
+                match translation {
+                    Some(t) => {
+                        self.translation[c] = t;
                         self.moved[c] = Vec3A::from(self.rest_controllers[c]) + self.translation[c];
                         ControllerStatus::Tracked
                     }
