@@ -286,9 +286,10 @@ pub struct BakeArgs {
     /// Distance the controller weights are built on.
     #[arg(long, default_value = "geodesic", value_parser = ["geodesic", "euclidean"])]
     pub metric: String,
-    /// How vertices blend their controllers' motion: the paper's inverse-square weights, or moving least
-    /// squares over the same weights (reproduces linear fields; docs/retarget.md compares them).
-    #[arg(long, default_value = "inverse-square", value_parser = ["inverse-square", "linear-mls"])]
+    /// How vertices blend their controllers' motion: moving least squares over the inverse-square weights
+    /// (reproduces linear fields, gives way to the weights at surface gaps such as the mouth), or the
+    /// paper's inverse-square weights themselves. docs/retarget.md compares them.
+    #[arg(long, default_value = "linear-mls", value_parser = ["linear-mls", "inverse-square"])]
     pub interpolation: String,
     /// Gradient ridge of --interpolation linear-mls (scale-free; larger is closer to inverse-square).
     #[arg(long, value_name = "RIDGE")]

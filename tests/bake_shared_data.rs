@@ -129,7 +129,7 @@ fn bake_without_controllers_needs_a_file_on_suzanne_shared_data() {
 }
 
 #[test]
-fn bake_linear_mls_rig_differs_and_is_cached_apart_shared_data() {
+fn bake_inverse_square_rig_differs_and_is_cached_apart_shared_data() {
     let Some(mesh) = shared_data(SUZANNE) else { return };
     let dir = tempfile::tempdir().unwrap();
     let cache = dir.path().join("cache");
@@ -141,20 +141,24 @@ fn bake_linear_mls_rig_differs_and_is_cached_apart_shared_data() {
         let run = vfad(&args);
         (run, out)
     };
-    let (run, plain) = bake(&[], "plain.json");
+    // The default is linear MLS; the paper's inverse-square weights are the option.
+    let (run, mls) = bake(&[], "mls.json");
     assert!(run.status.success(), "{}", stderr(&run));
-    let (run, mls) = bake(&["--interpolation", "linear-mls"], "mls.json");
+    assert!(stdout(&run).contains("linear-mls interpolation"), "{}", stdout(&run));
+    let (run, plain) = bake(&["--interpolation", "inverse-square"], "plain.json");
     assert!(run.status.success(), "{}", stderr(&run));
-    // A different rig, not the inverse-square one from the cache.
-    assert!(stdout(&run).contains("cache        miss") && stdout(&run).contains("linear-mls interpolation"), "{}", stdout(&run));
+    // A different rig, not the MLS one from the cache.
+    assert!(stdout(&run).contains("cache        miss") && stdout(&run).contains("inverse-square interpolation"), "{}", stdout(&run));
     let read = |p: &Path| -> serde_json::Value { serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap() };
     let (plain, mls) = (read(&plain), read(&mls));
     assert_eq!(plain["weights"]["controller"], mls["weights"]["controller"], "same controllers per vertex");
     assert_eq!(mls["params"]["interpolation"]["kind"], "linear_mls");
     let negative = mls["weights"]["weight"].as_array().unwrap().iter().filter(|w| w.as_f64().unwrap() < 0.0).count();
     assert!(negative > 0, "MLS coefficients include negative ones");
+    assert_eq!(plain["params"]["interpolation"]["kind"], "inverse_square");
+    assert!(plain["weights"]["weight"].as_array().unwrap().iter().all(|w| w.as_f64().unwrap() >= 0.0));
     // --mls-ridge belongs to linear-mls only.
-    let (run, out) = bake(&["--mls-ridge", "0.1"], "bad.json");
+    let (run, out) = bake(&["--interpolation", "inverse-square", "--mls-ridge", "0.1"], "bad.json");
     assert!(!run.status.success() && stderr(&run).contains("--mls-ridge"), "{}", stderr(&run));
     assert!(!out.exists());
 }

@@ -8,7 +8,7 @@ use std::path::Path;
 use vfa_geometry::io::{load_avatar, LoadOptions};
 use vfa_geometry::AvatarMesh;
 use vfad::avatar::sampling::sample_front_controllers;
-use vfad::avatar::{bake_rig, ControllerBinding, ControllerSet, Interpolation, Rig, RigParams, WeightMetric};
+use vfad::avatar::{bake_rig, ControllerBinding, ControllerSet, Interpolation, RigParams, WeightMetric};
 use vfad::retarget::oracle::{
     cut_mouth, mean_downward, run_case, share_edge, standard_table, Deformation, FaceLayout, CANONICAL_LOWER_INNER_LIP, CANONICAL_UPPER_INNER_LIP,
 };
@@ -23,10 +23,6 @@ const SUZANNE_CONTROLLERS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/fixtures
 fn load(relative: &str) -> Option<AvatarMesh> {
     let path = common::shared_data(relative)?;
     Some(load_avatar(&path, &LoadOptions { load_texture: false, ..LoadOptions::default() }).unwrap())
-}
-
-fn bake(avatar: &AvatarMesh, set: &ControllerSet, metric: WeightMetric) -> Rig {
-    bake_rig(avatar, set, &RigParams { metric, ..RigParams::default() }, &|_, _| {}).unwrap()
 }
 
 /// Runs the three standard deformations for both metrics; returns the relative errors, in the order
@@ -55,8 +51,8 @@ fn run_table(name: &str, avatar: &AvatarMesh, set: &ControllerSet, layout: &Face
     table
 }
 
-/// Checks the rig defaults' (inverse-square) table against the goal, < 10 % of the deformation's mean
-/// magnitude, except where `misses` names a measured shortfall and its regression bound.
+/// Checks a table against the goal, < 10 % of the deformation's mean magnitude, except where `misses`
+/// names a measured shortfall and its regression bound.
 fn check_table(name: &str, table: &[(WeightMetric, Deformation, f32)], misses: &[(Deformation, f32)]) {
     for &(metric, d, relative) in table {
         let bound = misses.iter().find(|(m, _)| *m == d).map_or(0.10, |(_, b)| *b);
@@ -73,10 +69,11 @@ fn oracle_canonical_face_shared_data() {
     let Some(avatar) = load(CANONICAL) else { return };
     let layout = FaceLayout::canonical_face(&avatar.source.positions).unwrap();
     let set = ControllerSet::identity(avatar.source.vertex_count());
-    // Measured (rig defaults: k = 10, ε = 0.05 h, no smoothing passes, robust rigid fit; docs/retarget.md):
-    // jaw open 2.1 %, smile 1.5 %, head turn 0.8 %. MLS (untracked controllers imputed): 1.4 / 1.6 / 0.9 %.
-    check_table("canonical", &run_table("canonical", &avatar, &set, &layout, Interpolation::InverseSquare), &[]);
+    // Measured (k = 10, ε = 0.05 h, no smoothing passes, robust rigid fit; docs/retarget.md): the default
+    // MLS (untracked controllers imputed) jaw open 1.6 %, smile 1.6 %, head turn 0.9 %; the paper's
+    // inverse-square weights 2.1 / 1.5 / 0.8 %.
     check_table("canonical", &run_table("canonical", &avatar, &set, &layout, Interpolation::LINEAR_MLS), &[]);
+    check_table("canonical", &run_table("canonical", &avatar, &set, &layout, Interpolation::InverseSquare), &[]);
 }
 
 #[test]
@@ -86,18 +83,18 @@ fn oracle_suzanne_shared_data() {
     // The shipped controller file (docs/controllers.md), so the oracle measures the rig users get.
     let set = ControllerSet::load(Path::new(SUZANNE_CONTROLLERS)).unwrap();
     assert_eq!(set.controllers.len(), 468);
-    // Jaw open 1.7 %, head turn 2.2 % meet the goal. The smile misses it with the paper's inverse-square
-    // weights: 12.0 % geodesic (6.7 % over the camera-facing vertices). Its Gaussian (σ = 0.19) is
-    // centred on the muzzle's sides, which the source camera sees at grazing angles (cos < 0.2) and
-    // where no controller can be placed (flow and depth there are unreliable): inverse-square weights
-    // hold the motion of the nearest controllers flat across them. The bound is the measured value ×
-    // 1.2, a regression guard, not the goal.
-    let shepard = run_table("suzanne", &avatar, &set, &layout, Interpolation::InverseSquare);
-    check_table("suzanne", &shepard, &[(Deformation::Smile { amount: 0.03 }, 0.145)]);
-    // Linear-precision MLS over the same geodesic weights meets the goal everywhere: smile 7.2 % (3.9 %
-    // facing), jaw open 1.4 %, head turn 2.5 %.
+    // The default (linear-precision MLS over the geodesic weights) meets the goal everywhere: jaw open
+    // 1.5 %, smile 7.7 % (4.5 % over the camera-facing vertices), head turn 2.3 %.
     let mls = run_table("suzanne", &avatar, &set, &layout, Interpolation::LINEAR_MLS);
     check_table("suzanne", &mls, &[]);
+    // The paper's inverse-square weights miss it on the smile: jaw open 1.7 %, smile 12.0 % (6.7 %
+    // facing), head turn 2.2 %. The smile's Gaussian (σ = 0.19) is centred on the muzzle's sides, which
+    // the source camera sees at grazing angles (cos < 0.2) and where no controller is placed (flow and
+    // depth there are unreliable): inverse-square weights hold the nearest controllers' motion flat
+    // across them, MLS carries its gradient on. The bound is the measured value × 1.2, a regression
+    // guard, not the goal.
+    let shepard = run_table("suzanne", &avatar, &set, &layout, Interpolation::InverseSquare);
+    check_table("suzanne", &shepard, &[(Deformation::Smile { amount: 0.03 }, 0.145)]);
     for metric in [WeightMetric::Geodesic, WeightMetric::Euclidean] {
         let (a, b) = (smile_of(&shepard, metric), smile_of(&mls, metric));
         assert!(b < 0.8 * a, "{metric:?}: MLS smile {b:.3} is not well below inverse-square {a:.3}");
@@ -125,28 +122,31 @@ fn wave_lip_euclidean_not_geodesic_shared_data() {
     let upper: Vec<u32> = CANONICAL_UPPER_INNER_LIP[1..10].to_vec();
     let lower: Vec<u32> = CANONICAL_LOWER_INNER_LIP[1..10].to_vec();
     let rest = &cut.source.positions;
-    let mut ratios = Vec::new();
     println!("wave lip (canonical face, mouth cut, jaw open 0.2 rad): mean downward motion of the inner lips");
-    for metric in [WeightMetric::Geodesic, WeightMetric::Euclidean] {
-        let rig = bake(&cut, &set, metric);
-        let case = run_case(&cut, &rig, &layout, Deformation::JawOpen { angle_rad: 0.2 }, &RetargetConfig::default()).unwrap();
-        let (true_up, true_low) = (mean_downward(rest, &case.truth, &upper), mean_downward(rest, &case.truth, &lower));
-        let (up, low) = (mean_downward(rest, &case.mesh.positions, &upper), mean_downward(rest, &case.mesh.positions, &lower));
-        let ratio = up / true_low;
-        println!(
-            "  {metric:<9?} upper {up:.4} lower {low:.4} (truth upper {true_up:.4} lower {true_low:.4}) upper/lower-truth {:5.1} %, mesh error {:.1} %",
-            100.0 * ratio,
-            100.0 * case.error.relative
-        );
-        ratios.push(ratio);
+    for interpolation in [Interpolation::LINEAR_MLS, Interpolation::InverseSquare] {
+        let mut ratios = Vec::new();
+        for metric in [WeightMetric::Geodesic, WeightMetric::Euclidean] {
+            let rig = bake_rig(&cut, &set, &RigParams { metric, interpolation, ..RigParams::default() }, &|_, _| {}).unwrap();
+            let case = run_case(&cut, &rig, &layout, Deformation::JawOpen { angle_rad: 0.2 }, &RetargetConfig::default()).unwrap();
+            let (true_up, true_low) = (mean_downward(rest, &case.truth, &upper), mean_downward(rest, &case.truth, &lower));
+            let (up, low) = (mean_downward(rest, &case.mesh.positions, &upper), mean_downward(rest, &case.mesh.positions, &lower));
+            let ratio = up / true_low;
+            println!(
+                "  {interpolation:?} {metric:<9?} upper {up:.4} lower {low:.4} (truth upper {true_up:.4} lower {true_low:.4}) upper/lower-truth {:5.1} %, mesh error {:.1} %",
+                100.0 * ratio,
+                100.0 * case.error.relative
+            );
+            ratios.push(ratio);
+        }
+        // Goal: Euclidean > 30 % (the artefact is there), geodesic < 10 % (truth 2.2 %). Measured: the
+        // default (MLS giving way to inverse-square at the mouth gap) geodesic 11.8 %, Euclidean 32.1 %;
+        // inverse-square 10.8 / 35.9 % (plain MLS, not giving way: 16.5 %). What is left comes from the
+        // ring vertices beside the mouth corners, whose geodesically nearest controllers include the
+        // corner (truth: it moves 1.25 cm) and the lower lip just around it; kernels that cut those off (a
+        // Franke–Little falloff: 8.6 %) cut the Euclidean artefact as much (19 %), see docs/retarget.md.
+        // The geodesic bound is the measured value × 1.1, a regression guard, not the goal.
+        assert!(ratios[1] > 0.30, "{interpolation:?} euclidean: upper lip follows the lower lip by only {:.1} %", 100.0 * ratios[1]);
+        assert!(ratios[0] < 0.13, "{interpolation:?} geodesic: upper lip follows the lower lip by {:.1} %", 100.0 * ratios[0]);
+        assert!(ratios[0] < 0.5 * ratios[1], "{interpolation:?}: geodesic {:.1} % is not well below euclidean {:.1} %", 100.0 * ratios[0], 100.0 * ratios[1]);
     }
-    // Goal: Euclidean > 30 % (the artefact is there), geodesic < 10 %. Measured with the rig defaults:
-    // Euclidean 35.8 %, geodesic 10.7 % (truth 2.2 %) — just short. What is left comes from the ring
-    // vertices beside the mouth corners, whose geodesically nearest controllers include the corner
-    // (truth: it moves 1.25 cm) and the lower lip just around it; kernels that cut those off (a
-    // Franke–Little falloff: 8.6 %) cut the Euclidean artefact as much (19 %), see docs/retarget.md.
-    // The geodesic bound is the measured value × 1.2, a regression guard, not the goal.
-    assert!(ratios[1] > 0.30, "euclidean: upper lip follows the lower lip by only {:.1} %", 100.0 * ratios[1]);
-    assert!(ratios[0] < 0.13, "geodesic: upper lip follows the lower lip by {:.1} %", 100.0 * ratios[0]);
-    assert!(ratios[0] < 0.5 * ratios[1], "geodesic {:.1} % is not well below euclidean {:.1} %", 100.0 * ratios[0], 100.0 * ratios[1]);
 }

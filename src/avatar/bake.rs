@@ -14,6 +14,7 @@ use vfa_geometry::AvatarMesh;
 
 use super::cache::rig_key;
 use super::controllers::{ControllerError, ControllerSet};
+use super::detour::{detour_ratios, mls_share};
 use super::linear_precision::apply_linear_precision;
 use super::rig::{Controller, Interpolation, Rig, RigParams, WeightMetric, RIG_FORMAT_VERSION};
 use super::smoothing::smoothing_neighbours;
@@ -69,7 +70,13 @@ pub fn check_params(params: &RigParams) -> Result<(), BakeError> {
     if !(params.smoothing_epsilon_in_edge_lengths.is_finite() && params.smoothing_epsilon_in_edge_lengths > 0.0) {
         return bad("smoothing_epsilon_in_edge_lengths", params.smoothing_epsilon_in_edge_lengths.to_string(), "finite and > 0");
     }
-    if let Interpolation::LinearMls { ridge, max_negative_mass } = params.interpolation {
+    if let Interpolation::LinearMls { ridge, max_negative_mass, detour_start, detour_end } = params.interpolation {
+        if !(detour_start.is_finite() && detour_start >= 1.0) {
+            return bad("interpolation.detour_start", detour_start.to_string(), "finite and >= 1");
+        }
+        if !(detour_end.is_finite() && detour_end > detour_start) {
+            return bad("interpolation.detour_end", detour_end.to_string(), "finite and > detour_start");
+        }
         if !(ridge.is_finite() && ridge > 0.0) {
             return bad("interpolation.ridge", ridge.to_string(), "finite and > 0");
         }
@@ -161,19 +168,21 @@ pub fn bake_rig_with_report(
     };
     let reg_sq = regulariser_sq(params.epsilon_in_edge_lengths, h);
     let (mut weights, fallback_vertices) = nearest_controllers(&fields, n, params.controllers_per_vertex, reg_sq);
-    drop(fields);
-    if let Interpolation::LinearMls { ridge, max_negative_mass } = params.interpolation {
+    if let Interpolation::LinearMls { ridge, max_negative_mass, detour_start, detour_end } = params.interpolation {
+        let ratios = detour_ratios(&fields, &mesh.positions, &controller_positions, &weights);
+        let mut share: Vec<f32> = ratios.iter().map(|&r| mls_share(r, detour_start, detour_end)).collect();
         // The fallback vertices get one shared weight set below; MLS would give them an affine field.
-        let mut skip = vec![false; n];
-        fallback_vertices.iter().for_each(|&v| skip[v as usize] = true);
-        let report = apply_linear_precision(&mut weights, &mesh.positions, &controller_positions, f64::from(ridge), f64::from(max_negative_mass), &skip);
+        fallback_vertices.iter().for_each(|&v| share[v as usize] = 0.0);
+        let report = apply_linear_precision(&mut weights, &mesh.positions, &controller_positions, f64::from(ridge), f64::from(max_negative_mass), &share);
         log::info!(
-            "linear-precision weights on {} vertices ({} with a raised ridge, {} kept inverse-square)",
+            "linear-precision weights on {} vertices ({} with a raised ridge, {} kept inverse-square, {} giving way at surface gaps or the fallback)",
             report.vertices,
             report.raised_ridge,
-            report.kept_inverse_square
+            report.kept_inverse_square,
+            report.gave_way
         );
     }
+    drop(fields);
     rigid_component_fallback(&mut weights, &fallback_vertices, &component, &mesh.positions, &controller_positions, reg_sq);
     if !fallback_vertices.is_empty() {
         log::info!("{} vertices on components no controller reaches use the rigid Euclidean fallback", fallback_vertices.len());
@@ -315,7 +324,9 @@ pub(crate) mod tests {
         let a = avatar(p, t);
         let set = slit_controllers(a.source.vertex_count());
         let shepard = bake_rig(&a, &set, &params(WeightMetric::Geodesic), &|_, _| {}).unwrap();
-        let mls_params = RigParams { controllers_per_vertex: 4, interpolation: Interpolation::linear_mls(1e-4), ..params(WeightMetric::Geodesic) };
+        // No giving way at the slit here (detour ramp out of reach): this checks the fit itself.
+        let never = Interpolation::LinearMls { ridge: 1e-4, max_negative_mass: 0.25, detour_start: 1e6, detour_end: 2e6 };
+        let mls_params = RigParams { controllers_per_vertex: 4, interpolation: never, ..params(WeightMetric::Geodesic) };
         let mls = bake_rig(&a, &set, &mls_params, &|_, _| {}).unwrap();
         let shepard4 = bake_rig(&a, &set, &RigParams { controllers_per_vertex: 4, ..params(WeightMetric::Geodesic) }, &|_, _| {}).unwrap();
         // Same slots (the metric picks them; only the coefficients change), so the slit still separates.
@@ -347,6 +358,16 @@ pub(crate) mod tests {
             let w = &mls.weights.weight[v * k..v * k + k];
             assert!((w.iter().sum::<f32>() - 1.0).abs() < 1e-4, "vertex {v}: {w:?}");
         }
+        // With the default ramp, vertices beside the slit see the controller across it (4 away in space,
+        // ≈ 19 around the slit's end) and give way to the inverse-square weights; far from the slit
+        // (the top rows, above the slit's end, whose neighbourhoods do not reach across it) MLS stays.
+        let gap_aware = bake_rig(&a, &set, &RigParams { interpolation: Interpolation::linear_mls(1e-4), ..mls_params }, &|_, _| {}).unwrap();
+        let row = |rig: &Rig, v: u32| rig.weights.weight[v as usize * k..v as usize * k + k].to_vec();
+        for v in [at(7, 5), at(9, 5), at(9, 3)] {
+            assert_eq!(row(&gap_aware, v), row(&shepard4, v), "vertex {v} beside the slit");
+        }
+        let kept: Vec<u32> = (0..mls.vertex_count as u32).filter(|&v| row(&gap_aware, v) == row(&mls, v) && row(&mls, v) != row(&shepard4, v)).collect();
+        assert!(kept.len() > 50 && kept.iter().all(|&v| v / GRID >= 14), "{kept:?}");
     }
 
     #[test]

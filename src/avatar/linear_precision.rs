@@ -26,7 +26,9 @@
 //! most by Σ|a_i| ≤ 1 + 2N.
 //!
 //! Only the controller *set* of a vertex comes from the metric, so with geodesic weights a lip vertex
-//! still never sees the other lip's controllers: the wave-lip protection is unchanged.
+//! still never sees the other lip's controllers. The fit can still extrapolate the mouth corners'
+//! motion onto the lips beside them, so at surface gaps the bake blends the coefficients back toward
+//! the weights (`detour.rs`; the share per vertex is [`apply_linear_precision`]'s `share`).
 
 use glam::{DMat4, DVec3, DVec4, Vec3};
 
@@ -45,6 +47,8 @@ pub struct LinearPrecisionReport {
     pub raised_ridge: usize,
     /// Vertices that kept their inverse-square weights (ridge steps exhausted).
     pub kept_inverse_square: usize,
+    /// Vertices whose share was below 1 (partly or wholly inverse-square: gaps and the rigid fallback).
+    pub gave_way: usize,
 }
 
 /// The MLS coefficients of a vertex at `x` with controllers at `offsets[i] = c_i − x` and normalised
@@ -74,22 +78,26 @@ fn negative_mass(a: &[f64]) -> f64 {
     a.iter().map(|&x| (-x).max(0.0)).sum()
 }
 
-/// Replaces the inverse-square weights of every vertex that has controllers with its MLS coefficients
-/// (module doc), with ridge λ and negative-mass bound N. Vertices in `skip` (the rigid per-component fallback, whose vertices must share one
-/// weight set) keep theirs.
+/// Replaces the inverse-square weights w of every vertex that has controllers with β·a + (1 − β)·w, a its
+/// MLS coefficients (module doc) for ridge λ and negative-mass bound N, β its `share` (missing: 1).
+/// β < 1 where MLS must give way (surface gaps, `detour.rs`); β = 0 keeps the weights (the rigid
+/// per-component fallback, whose vertices must share one weight set). The blend still sums to 1, and its
+/// negative mass is β times a's.
 pub fn apply_linear_precision(
     weights: &mut VertexWeights,
     positions: &[Vec3],
     controller_positions: &[Vec3],
     ridge: f64,
     max_negative_mass: f64,
-    skip: &[bool],
+    share: &[f32],
 ) -> LinearPrecisionReport {
     let k = weights.k;
     let mut report = LinearPrecisionReport::default();
     let (mut offsets, mut w) = (Vec::with_capacity(k), Vec::with_capacity(k));
     for (v, x) in positions.iter().enumerate() {
-        if skip.get(v).copied().unwrap_or(false) {
+        let beta = f64::from(share.get(v).copied().unwrap_or(1.0));
+        if beta <= 0.0 {
+            report.gave_way += 1;
             continue;
         }
         let slots = v * k..v * k + k;
@@ -123,11 +131,13 @@ pub fn apply_linear_precision(
         };
         report.vertices += 1;
         report.raised_ridge += usize::from(raised);
+        report.gave_way += usize::from(beta < 1.0);
         // Used slots come first (fill_slots), so the coefficients line up with them.
         let mut used = a.into_iter();
         for slot in slots {
             if weights.controller[slot] != UNUSED {
-                weights.weight[slot] = used.next().unwrap_or(0.0) as f32;
+                let a = used.next().unwrap_or(0.0);
+                weights.weight[slot] = (beta * a + (1.0 - beta) * f64::from(weights.weight[slot])) as f32;
             }
         }
     }
@@ -175,11 +185,31 @@ mod tests {
         let controllers = vec![Vec3::ZERO, Vec3::X, Vec3::Y];
         let positions = vec![Vec3::new(10.0, 10.0, 0.0), Vec3::new(0.3, 0.3, 0.0)];
         let mut weights = VertexWeights { k: 3, controller: vec![0, 1, 2, 0, 1, 2], weight: vec![0.2, 0.4, 0.4, 0.5, 0.25, 0.25] };
-        let report = apply_linear_precision(&mut weights, &positions, &controllers, 1e-6, 0.25, &[false, true]);
+        let report = apply_linear_precision(&mut weights, &positions, &controllers, 1e-6, 0.25, &[1.0, 0.0]);
         assert_eq!(report.vertices + report.kept_inverse_square, 1);
+        assert_eq!(report.gave_way, 1);
         let a: Vec<f64> = weights.weight[0..3].iter().map(|&x| f64::from(x)).collect();
         assert!(negative_mass(&a) <= 0.25 + 1e-6, "{a:?}");
         assert!((a.iter().sum::<f64>() - 1.0).abs() < 1e-5);
         assert_eq!(&weights.weight[3..6], &[0.5, 0.25, 0.25]);
+    }
+
+    #[test]
+    fn a_partial_share_blends_toward_the_weights() {
+        let controllers = vec![Vec3::ZERO, Vec3::X, 3.0 * Vec3::X];
+        let positions = vec![2.0 * Vec3::X];
+        let w = vec![0.1, 0.6, 0.3];
+        let full = {
+            let mut weights = VertexWeights { k: 3, controller: vec![0, 1, 2], weight: w.clone() };
+            apply_linear_precision(&mut weights, &positions, &controllers, 1e-6, 1.0, &[1.0]);
+            weights.weight
+        };
+        let mut weights = VertexWeights { k: 3, controller: vec![0, 1, 2], weight: w.clone() };
+        apply_linear_precision(&mut weights, &positions, &controllers, 1e-6, 1.0, &[0.25]);
+        for i in 0..3 {
+            let expected = 0.25 * full[i] + 0.75 * w[i];
+            assert!((weights.weight[i] - expected).abs() < 1e-6, "{:?} vs {full:?}", weights.weight);
+        }
+        assert!((weights.weight.iter().sum::<f32>() - 1.0).abs() < 1e-6);
     }
 }

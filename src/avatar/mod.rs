@@ -4,6 +4,7 @@
 pub mod bake;
 pub mod cache;
 pub mod controllers;
+pub mod detour;
 pub mod landmark_controllers;
 pub mod linear_precision;
 pub mod rig;

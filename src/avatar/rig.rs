@@ -7,7 +7,9 @@ use vfa_geometry::camera::Camera;
 /// Bump when the layout or meaning of a [`Rig`] changes; cached rigs of another version are re-baked.
 /// 2: ε 0.5 → 0.05, separate smoothing ε (0.1), 0 smoothing passes by default.
 /// 3: `RigParams::interpolation`; the weights may be linear-precision (MLS) coefficients, some negative.
-pub const RIG_FORMAT_VERSION: u32 = 3;
+/// 4: MLS gives way to inverse-square weights at surface gaps (`detour_start`, `detour_end`), and is
+///    the default.
+pub const RIG_FORMAT_VERSION: u32 = 4;
 
 /// Which distance controller weights are built on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -28,18 +30,21 @@ pub enum Interpolation {
     InverseSquare,
     /// Moving least squares with a linear basis over the same controllers and weights, gradient ridge
     /// `ridge` (scale-free), negative coefficient mass at most `max_negative_mass` per vertex;
-    /// `avatar::linear_precision` explains both.
-    LinearMls { ridge: f32, max_negative_mass: f32 },
+    /// `avatar::linear_precision` explains both. Near a surface gap it gives way to the inverse-square
+    /// weights: fully where a nearby controller's surface detour ratio reaches `detour_end`, not at all
+    /// below `detour_start` (`avatar::detour`).
+    LinearMls { ridge: f32, max_negative_mass: f32, detour_start: f32, detour_end: f32 },
 }
 
 impl Interpolation {
-    /// MLS with the parameters measured best on the oracle (docs/retarget.md): ridge 0.03 (0.01: Suzanne
-    /// smile 12.3 %, 0.1: 12.1 %, 0.3: 12.9 % with a 0.05 bound), negative mass ≤ 0.25.
-    pub const LINEAR_MLS: Interpolation = Interpolation::linear_mls(0.03);
+    /// MLS with the parameters measured on the oracle (docs/retarget.md): ridge 0.1, negative mass
+    /// ≤ 0.25, inverse-square from a detour ratio of 1.3 (none) to 2 (fully). Ridge 0.03 gave Suzanne's
+    /// smile 7.0 % against 7.7 %, but the Euclidean wave lip only 30.3 % against 32.1 %.
+    pub const LINEAR_MLS: Interpolation = Interpolation::linear_mls(0.1);
 
-    /// MLS with gradient ridge `ridge` and the default negative-mass bound, 0.25.
+    /// MLS with gradient ridge `ridge` and the default negative-mass bound and detour ramp.
     pub const fn linear_mls(ridge: f32) -> Interpolation {
-        Interpolation::LinearMls { ridge, max_negative_mass: 0.25 }
+        Interpolation::LinearMls { ridge, max_negative_mass: 0.25, detour_start: 1.3, detour_end: 2.0 }
     }
 }
 
@@ -54,11 +59,11 @@ pub struct RigParams {
     /// averaged every controller with its neighbours: canonical jaw open 12 % → 3 % error without
     /// smoothing). On the canonical face (h ≈ 0.6 cm) 0.05·h ≈ √1e-3, VFA's raw regulariser.
     pub epsilon_in_edge_lengths: f32,
-    /// Default: the paper's inverse-square blend. [`Interpolation::LINEAR_MLS`] (same controllers, same
-    /// weights, same per-frame cost, linear fields reproduced) is the option for smooth, broad motion:
-    /// oracle Suzanne smile 16.0 → 10.8 % mean error and jaw open 2.8 → 2.5 %, but the geodesic
-    /// wave-lip test 10.7 → 19.9 %, because it extrapolates the mouth corners' motion onto the lips
-    /// beside them (docs/retarget.md has the table).
+    /// Default [`Interpolation::LINEAR_MLS`], **a deviation from the paper's inverse-square blend**
+    /// (kept as [`Interpolation::InverseSquare`]): the same controllers and weights and the same per-frame
+    /// cost, but linear fields are reproduced. Oracle (docs/retarget.md): Suzanne smile 12.0 → 7.7 %,
+    /// canonical jaw open 2.1 → 1.6 %; the geodesic wave lip 10.8 → 11.8 % (plain MLS, without giving
+    /// way at the mouth gap: 16.5 %).
     pub interpolation: Interpolation,
     /// Heat-method time step factor m in t = m·h².
     pub heat_time_factor: f64,
@@ -83,7 +88,7 @@ impl Default for RigParams {
             controllers_per_vertex: 10,
             metric: WeightMetric::Geodesic,
             epsilon_in_edge_lengths: 0.05,
-            interpolation: Interpolation::InverseSquare,
+            interpolation: Interpolation::LINEAR_MLS,
             heat_time_factor: 5.0,
             smoothing_neighbours: 10,
             smoothing_epsilon_in_edge_lengths: 0.1,

@@ -14,8 +14,10 @@ use anyhow::Context;
 use vfa_geometry::geodesic::{HeatGeodesics, HeatParams};
 use vfa_geometry::shapes::{icosphere, write_obj};
 
+use crate::avatar::detour::{detour_ratios, mls_share};
+use crate::avatar::linear_precision::apply_linear_precision;
 use crate::avatar::weights::{nearest_controllers, regulariser_sq};
-use crate::avatar::RigParams;
+use crate::avatar::{Interpolation, RigParams};
 
 const CONTROLLERS: usize = 468;
 
@@ -40,14 +42,23 @@ pub fn bench_bake() -> anyhow::Result<()> {
             let geodesic_s = started.elapsed().as_secs_f64();
             let reg = regulariser_sq(params.epsilon_in_edge_lengths, mesh.mean_edge_length());
             let weights_started = Instant::now();
-            let (weights, unreached) = nearest_controllers(&fields, n, params.controllers_per_vertex, reg);
+            let (mut weights, unreached) = nearest_controllers(&fields, n, params.controllers_per_vertex, reg);
             let weights_s = weights_started.elapsed().as_secs_f64();
             anyhow::ensure!(unreached.is_empty() && weights.weight.len() == n * params.controllers_per_vertex, "bake of the sphere left vertices unweighted");
+            // The default interpolation's extra step: detour ratios and the MLS coefficients.
+            let mls_started = Instant::now();
+            if let Interpolation::LinearMls { ridge, max_negative_mass, detour_start, detour_end } = params.interpolation {
+                let controller_positions: Vec<_> = sources.iter().map(|&v| mesh.positions[v as usize]).collect();
+                let share: Vec<f32> =
+                    detour_ratios(&fields, &mesh.positions, &controller_positions, &weights).iter().map(|&r| mls_share(r, detour_start, detour_end)).collect();
+                apply_linear_precision(&mut weights, &mesh.positions, &controller_positions, f64::from(ridge), f64::from(max_negative_mass), &share);
+            }
+            let mls_s = mls_started.elapsed().as_secs_f64();
             println!(
                 "vfad bake {n:>6} vertices, {CONTROLLERS} controllers, {threads} thread(s): factor {factor_s:.3} s, \
-                 468 geodesic fields {geodesic_s:.3} s ({:.2} ms/source), weights {weights_s:.3} s, total {:.3} s",
+                 468 geodesic fields {geodesic_s:.3} s ({:.2} ms/source), weights {weights_s:.3} s, linear MLS {mls_s:.3} s, total {:.3} s",
                 (geodesic_s - factor_s) * 1e3 / CONTROLLERS as f64,
-                geodesic_s + weights_s
+                geodesic_s + weights_s + mls_s
             );
             if threads == 1 {
                 ours.push((n, geodesic_s));

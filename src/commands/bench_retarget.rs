@@ -8,8 +8,11 @@ use std::time::Instant;
 use vfa_geometry::io::{load_avatar, LoadOptions};
 
 use crate::avatar::linear_precision::apply_linear_precision;
-use crate::avatar::{ControllerSet, Interpolation};
-use crate::retarget::oracle::{standard_table, FaceLayout};
+use vfa_geometry::AvatarMesh;
+
+use crate::avatar::{bake_rig, ControllerSet, Interpolation, RigParams};
+use crate::retarget::oracle::{render_pose, standard_table, true_frame, Deformation, FaceLayout};
+use crate::retarget::source_surface::SourceSurface;
 use crate::retarget::synthetic::{synthetic_frame, synthetic_rig};
 use crate::retarget::{RetargetConfig, Retargeter};
 
@@ -23,7 +26,9 @@ pub fn bench_retarget(iterations: u32) -> anyhow::Result<()> {
         // The same rig with linear-precision coefficients: signed tables take the floored division.
         let mut mls = rig.clone();
         let controller_positions: Vec<_> = mls.controllers.iter().map(|c| c.rest_position).collect();
-        apply_linear_precision(&mut mls.weights, &mls.rest_positions, &controller_positions, 0.03, 0.25, &[]);
+        if let Interpolation::LinearMls { ridge, max_negative_mass, .. } = Interpolation::LINEAR_MLS {
+            apply_linear_precision(&mut mls.weights, &mls.rest_positions, &controller_positions, f64::from(ridge), f64::from(max_negative_mass), &[]);
+        }
         mls.key.push_str("-mls");
         for (name, rig) in [("inverse-square", &rig), ("linear-mls", &mls)] {
             let frame = synthetic_frame(256, 1);
@@ -80,6 +85,41 @@ pub fn bench_retarget(iterations: u32) -> anyhow::Result<()> {
                 );
             }
         }
+    }
+    time_tracking("suzanne", &monkey, &monkey_set, &monkey_layout, iterations)
+}
+
+/// Per-frame retarget time on a real avatar's oracle frame (the smile), with the controllers' translations
+/// from sampled depth and from the source surface (`retarget/source_surface.rs`): the surface costs
+/// 16 pixels per controller.
+fn time_tracking(name: &str, avatar: &AvatarMesh, set: &ControllerSet, layout: &FaceLayout, iterations: u32) -> anyhow::Result<()> {
+    let rig = bake_rig(avatar, set, &RigParams::default(), &|_, _| {})?;
+    let rest = render_pose(avatar, &rig, &avatar.source.positions)?;
+    let smile = layout.deform(&avatar.source.positions, Deformation::Smile { amount: 0.03 });
+    let frame = true_frame(avatar, &rig, &render_pose(avatar, &rig, &smile)?, 1);
+    for surface in [false, true] {
+        let mut retargeter = Retargeter::new(&rig, RetargetConfig::default());
+        match SourceSurface::new(avatar, &rig, &rest) {
+            Some(s) if surface => retargeter.use_source_surface(&rig, &rest, s),
+            _ => retargeter.use_source_render(&rig, &rest),
+        }
+        let mut out = retargeter.retarget(&rig, &frame);
+        let mut samples: Vec<f64> = (0..iterations)
+            .map(|_| {
+                let t = Instant::now();
+                retargeter.retarget_into(&rig, &frame, &mut out);
+                t.elapsed().as_secs_f64() * 1e3
+            })
+            .collect();
+        samples.sort_by(f64::total_cmp);
+        println!(
+            "retarget {name} ({} vertices, {} controllers), translations from {}: median {:.3} ms, best {:.3} ms per frame (single thread)",
+            rig.vertex_count,
+            rig.controllers.len(),
+            if surface { "the source surface" } else { "sampled depth" },
+            samples[samples.len() / 2],
+            samples[0]
+        );
     }
     Ok(())
 }
