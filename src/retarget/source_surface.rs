@@ -207,4 +207,38 @@ mod tests {
         small.width = 32;
         assert!(SourceSurface::new(&avatar, &rig, &small).is_none());
     }
+
+    #[test]
+    fn translations_are_exact_for_a_shift_and_survive_an_outlier_pixel() {
+        use crate::retarget::oracle::{render_pose, true_frame};
+        let avatar = bumpy_grid();
+        let set = ControllerSet::identity(avatar.source.vertex_count());
+        let rig = bake_rig(&avatar, &set, &RigParams { render_size: 64, ..RigParams::default() }, &|_, _| {}).unwrap();
+        let rest = render_pose(&avatar, &rig, &avatar.source.positions).unwrap();
+        let surface = SourceSurface::new(&avatar, &rig, &rest).unwrap();
+        let lifter = Lifter::new(&rig.camera, 64);
+        let tolerance = 0.05;
+        let shift = Vec3::new(0.02, -0.01, 0.015);
+        let moved: Vec<Vec3> = avatar.source.positions.iter().map(|&p| p + shift).collect();
+        let mut frame = true_frame(&avatar, &rig, &render_pose(&avatar, &rig, &moved).unwrap(), 1);
+        // Controllers well inside the sheet (the border's blocks reach the background).
+        let inner: Vec<_> = rig.controllers.iter().filter(|c| c.rest_position.x.abs() < 0.35 && c.rest_position.y.abs() < 0.35).collect();
+        assert!(inner.len() > 20);
+        for c in &inner {
+            let p = rig.camera.project(c.rest_position + shift).unwrap().pixel;
+            let t = surface.translation_at(&frame, &lifter, &rig.depth_range, p, tolerance).unwrap();
+            assert!((t - shift).length() < 2e-3, "controller {}: {t} vs {shift}", c.vertex);
+        }
+        // One pixel that shows another surface half the depth range away (an occluder, or what it hid):
+        // left out against the block's median.
+        let c = inner[inner.len() / 2];
+        let p = rig.camera.project(c.rest_position + shift).unwrap().pixel;
+        let corner = (p - Vec2::splat(0.5)).floor();
+        let d = &mut frame.depth[corner.y as usize * 64 + corner.x as usize];
+        *d = if *d < 0.0 { *d + 1.0 } else { *d - 1.0 };
+        let t = surface.translation_at(&frame, &lifter, &rig.depth_range, p, tolerance).unwrap();
+        assert!((t - shift).length() < 2e-3, "with an outlier: {t} vs {shift}");
+        // Background all round: no translation.
+        assert!(surface.translation_at(&frame, &lifter, &rig.depth_range, Vec2::new(1.0, 1.0), tolerance).is_none());
+    }
 }
