@@ -70,8 +70,8 @@ fn oracle_canonical_face_shared_data() {
     let layout = FaceLayout::canonical_face(&avatar.source.positions).unwrap();
     let set = ControllerSet::identity(avatar.source.vertex_count());
     // Measured (k = 10, ε = 0.05 h, no smoothing passes, robust rigid fit; docs/retarget.md): the default
-    // MLS (untracked controllers imputed) jaw open 1.6 %, smile 1.6 %, head turn 0.9 %; the paper's
-    // inverse-square weights 2.1 / 1.5 / 0.8 %.
+    // MLS (untracked controllers imputed) jaw open 1.6 %, smile 1.6 %, head turn 0.8 %; the paper's
+    // inverse-square weights 2.1 / 1.5 / 0.7 %.
     check_table("canonical", &run_table("canonical", &avatar, &set, &layout, Interpolation::LINEAR_MLS), &[]);
     check_table("canonical", &run_table("canonical", &avatar, &set, &layout, Interpolation::InverseSquare), &[]);
 }
@@ -84,11 +84,11 @@ fn oracle_suzanne_shared_data() {
     let set = ControllerSet::load(Path::new(SUZANNE_CONTROLLERS)).unwrap();
     assert_eq!(set.controllers.len(), 468);
     // The default (linear-precision MLS over the geodesic weights) meets the goal everywhere: jaw open
-    // 1.5 %, smile 7.7 % (4.5 % over the camera-facing vertices), head turn 2.3 %.
+    // 1.5 %, smile 7.7 % (4.5 % over the camera-facing vertices), head turn 1.7 %.
     let mls = run_table("suzanne", &avatar, &set, &layout, Interpolation::LINEAR_MLS);
     check_table("suzanne", &mls, &[]);
     // The paper's inverse-square weights miss it on the smile: jaw open 1.7 %, smile 12.0 % (6.7 %
-    // facing), head turn 2.2 %. The smile's Gaussian (σ = 0.19) is centred on the muzzle's sides, which
+    // facing), head turn 1.6 %. The smile's Gaussian (σ = 0.19) is centred on the muzzle's sides, which
     // the source camera sees at grazing angles (cos < 0.2) and where no controller is placed (flow and
     // depth there are unreliable): inverse-square weights hold the nearest controllers' motion flat
     // across them, MLS carries its gradient on. The bound is the measured value × 1.2, a regression

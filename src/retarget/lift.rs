@@ -18,12 +18,12 @@ use crate::avatar::DepthRange;
 pub const BACKGROUND_DEPTH_MAX: f32 = -1.0 + 1e-4;
 
 /// [`Camera::unproject`] with P⁻¹ and the inverse view computed once (they are 4×4 inverses, too dear to
-/// redo per controller).
+/// redo per controller), and multiplied together: one 4×4 product per point (the source-surface tracking
+/// lifts 16 pixels per controller).
 #[derive(Debug, Clone, Copy)]
 pub struct Lifter {
     clip_from_camera: Mat4,
-    camera_from_clip: Mat4,
-    world_from_camera: Mat4,
+    world_from_clip: Mat4,
     width: f32,
     height: f32,
     /// Image pixels per animated-frame pixel (1 when the frame is at the render size).
@@ -34,8 +34,7 @@ impl Lifter {
     pub fn new(camera: &Camera, frame_size: u32) -> Lifter {
         Lifter {
             clip_from_camera: camera.clip_from_camera,
-            camera_from_clip: camera.camera_from_clip(),
-            world_from_camera: camera.world_from_camera(),
+            world_from_clip: camera.world_from_camera() * camera.camera_from_clip(),
             width: camera.width as f32,
             height: camera.height as f32,
             image_from_frame: camera.width as f32 / frame_size.max(1) as f32,
@@ -44,11 +43,17 @@ impl Lifter {
 
     /// The world point at a camera-image pixel and view depth (same maths as [`Camera::unproject`]).
     pub fn unproject(&self, pixel: Vec2, view_depth: f32) -> Vec3 {
-        let on_axis = self.clip_from_camera * Vec4::new(0.0, 0.0, -view_depth, 1.0);
-        let ndc_z = on_axis.z / on_axis.w;
+        // Only P's z and w rows act on a point on the axis (0, 0, −d, 1).
+        let (p, v) = (&self.clip_from_camera, Vec4::new(0.0, 0.0, -view_depth, 1.0));
+        let ndc_z = p.row(2).dot(v) / p.row(3).dot(v);
+        self.at_ndc_depth(pixel, ndc_z)
+    }
+
+    /// The world point at a pixel and NDC depth (−1 near, 1 far): a point on the pixel's ray for any depth.
+    pub fn at_ndc_depth(&self, pixel: Vec2, ndc_z: f32) -> Vec3 {
         let ndc = Vec2::new(2.0 * pixel.x / self.width - 1.0, 1.0 - 2.0 * pixel.y / self.height);
-        let h = self.camera_from_clip * Vec4::new(ndc.x, ndc.y, ndc_z, 1.0);
-        self.world_from_camera.transform_point3(h.truncate() / h.w)
+        let h = self.world_from_clip * Vec4::new(ndc.x, ndc.y, ndc_z, 1.0);
+        h.truncate() / h.w
     }
 }
 

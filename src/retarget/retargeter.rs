@@ -24,9 +24,9 @@ use crate::avatar::Rig;
 use crate::frames::{AnimatedFrame, MeshFrame, MeshQuality};
 
 /// With a [`SourceSurface`], a pixel's translation farther than this many pixel footprints (at the
-/// middle of the rig's depth range) from its 4×4 block's median is taken for another surface's. Measured
-/// on the oracle's Suzanne smile (468 controllers, inverse-square): no rejection 16.1 %, 1 pixel
-/// 12.3 %, 0.3 pixel 11.7 % but jaw open 1.7 → 1.8 %; 1 keeps the face's own stretch.
+/// middle of the rig's depth range) from its 3×3 block's median is taken for another surface's. Measured
+/// on the oracle's Suzanne smile (468 controllers, inverse-square, a 4×4 block then): no rejection
+/// 16.1 %, 1 pixel 12.3 %, 0.3 pixel 11.7 % but jaw open 1.7 → 1.8 %; 1 keeps the face's own stretch.
 pub const SURFACE_OUTLIER_PIXELS: f32 = 1.0;
 
 /// The retarget state of one rig.

@@ -17,14 +17,56 @@ use super::lift::{Lifter, BACKGROUND_DEPTH_MAX};
 use crate::avatar::{DepthRange, Rig};
 use crate::frames::AnimatedFrame;
 
-/// Per pixel of the source render, the triangle it saw, and the triangles' corners in the avatar frame.
+/// The pixels [`SourceSurface::point_at`] looks at, the centre first.
+const NEIGHBOURHOOD: [(i64, i64); 9] = [(0, 0), (-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (1, -1), (-1, 1), (1, 1)];
+
+/// Per pixel of the source render, the triangle it saw, and the triangles in the avatar frame.
 #[derive(Debug, Clone)]
 pub struct SourceSurface {
     size: u32,
     triangle: Vec<u32>,
-    corners: Vec<[Vec3; 3]>,
+    triangles: Vec<Triangle>,
     eye: Vec3,
     lifter: Lifter,
+}
+
+/// A triangle as its corner a, edges e₁ = b − a and e₂ = c − a, normal n = e₁ × e₂ and 1/|n|²: what a
+/// ray hit and its barycentrics need, computed once.
+#[derive(Debug, Clone, Copy)]
+struct Triangle {
+    a: Vec3,
+    e1: Vec3,
+    e2: Vec3,
+    normal: Vec3,
+    inv_area2: f32,
+    /// 1/|n| (0 for a degenerate triangle).
+    inv_normal_length: f32,
+}
+
+impl Triangle {
+    fn new([a, b, c]: [Vec3; 3]) -> Triangle {
+        let (e1, e2) = (b - a, c - a);
+        let normal = e1.cross(e2);
+        let area2 = normal.length_squared();
+        let (inv_area2, inv_normal_length) = if area2 > 0.0 { (1.0 / area2, 1.0 / area2.sqrt()) } else { (0.0, 0.0) };
+        Triangle { a, e1, e2, normal, inv_area2, inv_normal_length }
+    }
+
+    /// The ray's hit on the triangle's plane and how far outside the triangle it is (the most negative
+    /// barycentric, 0 inside). `direction` must be a unit vector. `None` for a ray parallel to the plane
+    /// or a degenerate triangle.
+    fn intersect(&self, origin: Vec3, direction: Vec3) -> Option<(f32, Vec3)> {
+        let along = self.normal.dot(direction);
+        if self.inv_area2 == 0.0 || along.abs() * self.inv_normal_length <= 1e-6 {
+            return None;
+        }
+        let p = origin + (self.normal.dot(self.a - origin) / along) * direction;
+        let d = p - self.a;
+        let beta = d.cross(self.e2).dot(self.normal) * self.inv_area2;
+        let gamma = self.e1.cross(d).dot(self.normal) * self.inv_area2;
+        let alpha = 1.0 - beta - gamma;
+        Some(((-alpha).max(-beta).max(-gamma).max(0.0), p))
+    }
 }
 
 impl SourceSurface {
@@ -36,13 +78,13 @@ impl SourceSurface {
             return None;
         }
         let corner = |i: u32| avatar.render_positions.get(i as usize).copied();
-        let corners: Option<Vec<[Vec3; 3]>> =
-            avatar.render_triangles.iter().map(|t| Some([corner(t[0])?, corner(t[1])?, corner(t[2])?])).collect();
-        let corners = corners?;
-        if render.triangle.iter().any(|&t| t != BACKGROUND && t as usize >= corners.len()) {
+        let triangles: Option<Vec<Triangle>> =
+            avatar.render_triangles.iter().map(|t| Some(Triangle::new([corner(t[0])?, corner(t[1])?, corner(t[2])?]))).collect();
+        let triangles = triangles?;
+        if render.triangle.iter().any(|&t| t != BACKGROUND && t as usize >= triangles.len()) {
             return None;
         }
-        Some(SourceSurface { size, triangle: render.triangle.clone(), corners, eye: rig.camera.eye(), lifter: Lifter::new(&rig.camera, size) })
+        Some(SourceSurface { size, triangle: render.triangle.clone(), triangles, eye: rig.camera.eye(), lifter: Lifter::new(&rig.camera, size) })
     }
 
     /// The surface point at image pixel `s`: the ray through `s` met with the triangle of the pixel that
@@ -52,19 +94,22 @@ impl SourceSurface {
     pub fn point_at(&self, s: Vec2) -> Option<Vec3> {
         let n = self.size as i64;
         let (cx, cy) = (s.x.floor() as i64, s.y.floor() as i64);
-        let direction = self.lifter.unproject(s, 1.0) - self.eye;
+        let direction = (self.lifter.at_ndc_depth(s, 0.0) - self.eye).normalize_or_zero();
         let mut best: Option<(f32, Vec3)> = None;
+        let mut tried = [BACKGROUND; 9];
         // The centre pixel first: its triangle usually contains s, and then no other is tried.
-        for (dx, dy) in std::iter::once((0, 0)).chain((-1..=1).flat_map(|dy| (-1..=1).map(move |dx| (dx, dy))).filter(|&d| d != (0, 0))) {
+        for (i, (dx, dy)) in NEIGHBOURHOOD.into_iter().enumerate() {
             let (x, y) = (cx + dx, cy + dy);
             if x < 0 || y < 0 || x >= n || y >= n {
                 continue;
             }
             let t = self.triangle[(y * n + x) as usize];
-            if t == BACKGROUND {
+            // Neighbouring pixels mostly saw the same triangle: test each one once.
+            if t == BACKGROUND || tried[..i].contains(&t) {
                 continue;
             }
-            let Some((outside, p)) = intersect(&self.corners[t as usize], self.eye, direction) else { continue };
+            tried[i] = t;
+            let Some((outside, p)) = self.triangles[t as usize].intersect(self.eye, direction) else { continue };
             if best.is_none_or(|(b, _)| outside < b) {
                 best = Some((outside, p));
             }
@@ -75,10 +120,10 @@ impl SourceSurface {
         best.map(|(_, p)| p)
     }
 
-    /// The 3-D translation at frame pixel `p` of the animated frame: at each pixel centre q of the 4×4
-    /// block around `p`, the point the frame shows (q unprojected with its predicted depth) minus the
-    /// source point its flow Φ(q) names ([`SourceSurface::point_at`]); no depth is interpolated, so
-    /// creases and vertices carry no sampling bias. Those translations are interpolated bilinearly at
+    /// The 3-D translation at frame pixel `p` of the animated frame: at each pixel centre q of the 3×3
+    /// pixels around the one containing `p`, the point the frame shows (q unprojected with its predicted
+    /// depth) minus the source point its flow Φ(q) names ([`SourceSurface::point_at`]); no depth is
+    /// interpolated, so creases and vertices carry no sampling bias. Those translations are interpolated bilinearly at
     /// `p` over the four centres around it, leaving out any farther than `tolerance` (avatar units) from
     /// the block's component-wise median: a pixel across an occlusion edge, or one showing surface that
     /// was hidden in the source view (Φ then names the occluder), moves with another part of the face.
@@ -104,11 +149,13 @@ impl SourceSurface {
         let u = p - Vec2::splat(0.5);
         let (x0, y0) = (u.x.floor() as i64, u.y.floor() as i64);
         let (fx, fy) = (u.x - x0 as f32, u.y - y0 as f32);
-        let (mut block, mut valid, mut count) = ([None; 16], [Vec3::ZERO; 16], 0);
-        for j in 0..4 {
-            for i in 0..4 {
-                block[j * 4 + i] = at(x0 - 1 + i as i64, y0 - 1 + j as i64);
-                if let Some(t) = block[j * 4 + i] {
+        // The 3×3 pixels around the one containing p; the four centres around p are among them.
+        let (cx, cy) = (p.x.floor() as i64, p.y.floor() as i64);
+        let (mut block, mut valid, mut count) = ([None; 9], [Vec3::ZERO; 9], 0);
+        for j in 0..3 {
+            for i in 0..3 {
+                block[j * 3 + i] = at(cx - 1 + i as i64, cy - 1 + j as i64);
+                if let Some(t) = block[j * 3 + i] {
                     valid[count] = t;
                     count += 1;
                 }
@@ -118,7 +165,13 @@ impl SourceSurface {
             return None;
         }
         let median = component_median(&mut valid[..count]);
-        let inner = [(5, (1.0 - fx) * (1.0 - fy)), (6, fx * (1.0 - fy)), (9, (1.0 - fx) * fy), (10, fx * fy)];
+        let slot = |x: i64, y: i64| ((y - cy + 1) * 3 + (x - cx + 1)) as usize;
+        let inner = [
+            (slot(x0, y0), (1.0 - fx) * (1.0 - fy)),
+            (slot(x0 + 1, y0), fx * (1.0 - fy)),
+            (slot(x0, y0 + 1), (1.0 - fx) * fy),
+            (slot(x0 + 1, y0 + 1), fx * fy),
+        ];
         let (mut sum, mut weight) = (Vec3::ZERO, 0.0);
         for (slot, w) in inner {
             if let Some(t) = block[slot].filter(|t| t.distance(median) <= tolerance) {
@@ -141,22 +194,6 @@ fn component_median(values: &mut [Vec3]) -> Vec3 {
     out
 }
 
-/// The ray's hit on the triangle's plane and how far outside the triangle it is (the most negative
-/// barycentric, 0 inside). `None` for a ray parallel to the plane or a degenerate triangle.
-fn intersect(tri: &[Vec3; 3], origin: Vec3, direction: Vec3) -> Option<(f32, Vec3)> {
-    let [a, b, c] = *tri;
-    let normal = (b - a).cross(c - a);
-    let area2 = normal.length_squared();
-    let along = normal.dot(direction);
-    if area2 <= 0.0 || along.abs() <= 1e-12 * area2.sqrt() * direction.length() {
-        return None;
-    }
-    let p = origin + (normal.dot(a - origin) / along) * direction;
-    let u = (c - b).cross(p - b).dot(normal) / area2;
-    let v = (a - c).cross(p - c).dot(normal) / area2;
-    let w = 1.0 - u - v;
-    Some(((-u).max(-v).max(-w).max(0.0), p))
-}
 
 #[cfg(test)]
 mod tests {
