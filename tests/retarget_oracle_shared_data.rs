@@ -10,6 +10,7 @@ use vfa_geometry::AvatarMesh;
 use vfad::avatar::sampling::sample_front_controllers;
 use vfad::avatar::{bake_rig, ControllerBinding, ControllerSet, Interpolation, RigParams, WeightMetric};
 use vfad::retarget::oracle::{
+    render_pose,
     cut_mouth, mean_downward, run_case, share_edge, standard_table, Deformation, FaceLayout, CANONICAL_LOWER_INNER_LIP, CANONICAL_UPPER_INNER_LIP,
 };
 use vfad::retarget::RetargetConfig;
@@ -148,5 +149,67 @@ fn wave_lip_euclidean_not_geodesic_shared_data() {
         assert!(ratios[1] > 0.30, "{interpolation:?} euclidean: upper lip follows the lower lip by only {:.1} %", 100.0 * ratios[1]);
         assert!(ratios[0] < 0.13, "{interpolation:?} geodesic: upper lip follows the lower lip by {:.1} %", 100.0 * ratios[0]);
         assert!(ratios[0] < 0.5 * ratios[1], "{interpolation:?}: geodesic {:.1} % is not well below euclidean {:.1} %", 100.0 * ratios[0], 100.0 * ratios[1]);
+    }
+}
+
+/// Renders each standard case of the default rig side by side — the known deformed mesh, the retarget's
+/// mesh, the retarget's mesh coloured by per-vertex error (blue none, red ≥ 20 % of the deformation's
+/// largest motion) — into target/renders/oracle_<avatar>_<case>.png, and checks that the retargeted
+/// depth is closer to the truth's than the rest pose's is.
+#[test]
+fn oracle_renders_shared_data() {
+    let (Some(face), Some(monkey)) = (load(CANONICAL), load(SUZANNE)) else { return };
+    let dir = std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/target/renders"));
+    std::fs::create_dir_all(&dir).unwrap();
+    let face_layout = FaceLayout::canonical_face(&face.source.positions).unwrap();
+    let face_set = ControllerSet::identity(face.source.vertex_count());
+    let monkey_layout = FaceLayout::from_mesh(&monkey.source.positions);
+    let monkey_set = ControllerSet::load(Path::new(SUZANNE_CONTROLLERS)).unwrap();
+    for (name, avatar, set, layout) in [("canonical", &face, &face_set, &face_layout), ("suzanne", &monkey, &monkey_set, &monkey_layout)] {
+        let rig = bake_rig(avatar, set, &RigParams::default(), &|_, _| {}).unwrap();
+        let rest = render_pose(avatar, &rig, &avatar.source.positions).unwrap();
+        for d in Deformation::STANDARD {
+            let case = run_case(avatar, &rig, layout, d, &RetargetConfig::default()).unwrap();
+            let truth = render_pose(avatar, &rig, &case.truth).unwrap();
+            let got = render_pose(avatar, &rig, &case.mesh.positions).unwrap();
+            // Error heat: per source vertex, carried to the render vertices.
+            let rest_positions = &avatar.source.positions;
+            let peak = case.truth.iter().zip(rest_positions).map(|(t, r)| (*t - *r).length()).fold(0.0f32, f32::max);
+            let heat: Vec<[f32; 3]> = avatar
+                .render_to_source
+                .iter()
+                .map(|&s| {
+                    let e = ((case.mesh.positions[s as usize] - case.truth[s as usize]).length() / (0.2 * peak)).min(1.0);
+                    [e, 0.15, 1.0 - e]
+                })
+                .collect();
+            let mut heated = avatar.clone();
+            heated.vertex_colors = heat;
+            heated.base_color = None;
+            let heat_render = render_pose(&heated, &rig, &case.mesh.positions).unwrap();
+            let size = rig.camera.width;
+            let mut png = image::RgbImage::new(3 * size, size);
+            for (panel, r) in [&truth, &got, &heat_render].into_iter().enumerate() {
+                for (i, c) in r.color.iter().enumerate() {
+                    png.put_pixel(panel as u32 * size + i as u32 % size, i as u32 / size, image::Rgb(*c));
+                }
+            }
+            let file = dir.join(format!("oracle_{name}_{}.png", d.name().replace(' ', "_")));
+            png.save(&file).unwrap();
+            // Foreground-depth mismatch against the truth, over pixels where both show the avatar.
+            let mismatch = |a: &vfa_geometry::render::RenderOutput| {
+                let (mut sum, mut n) = (0.0f64, 0usize);
+                for (x, y) in a.depth.iter().zip(&truth.depth) {
+                    if *x > 0.0 && *y > 0.0 {
+                        sum += f64::from((x - y).abs());
+                        n += 1;
+                    }
+                }
+                sum / n.max(1) as f64
+            };
+            let (moved, still) = (mismatch(&got), mismatch(&rest));
+            println!("{name} {}: depth mismatch to the truth {moved:.5} (rest pose {still:.5}); {}", d.name(), file.display());
+            assert!(moved < 0.5 * still, "{name} {}: retargeted depth {moved:.5} is not well closer to the truth than the rest pose {still:.5}", d.name());
+        }
     }
 }
