@@ -3,13 +3,12 @@
 //! and on Suzanne.
 
 use std::path::Path;
-use std::time::Instant;
 
 use vfa_geometry::io::{load_avatar, LoadOptions};
-
-use crate::avatar::linear_precision::apply_linear_precision;
 use vfa_geometry::AvatarMesh;
 
+use super::bench::time_ms;
+use crate::avatar::linear_precision::apply_linear_precision;
 use crate::avatar::{bake_rig, ControllerSet, Interpolation, RigParams};
 use crate::retarget::oracle::{render_pose, standard_table, true_frame, Deformation, FaceLayout};
 use crate::retarget::source_surface::SourceSurface;
@@ -34,21 +33,12 @@ pub fn bench_retarget(iterations: u32) -> anyhow::Result<()> {
             let frame = synthetic_frame(256, 1);
             let mut retargeter = Retargeter::new(rig, RetargetConfig::default());
             let mut out = retargeter.retarget(rig, &frame);
-            let mut samples: Vec<f64> = (0..iterations)
-                .map(|_| {
-                    let t = Instant::now();
-                    retargeter.retarget_into(rig, &frame, &mut out);
-                    t.elapsed().as_secs_f64() * 1e3
-                })
-                .collect();
-            samples.sort_by(f64::total_cmp);
+            let (median, best) = time_ms(iterations, || retargeter.retarget_into(rig, &frame, &mut out));
             println!(
-                "retarget {} vertices, {} controllers, k = 10, {name}, {} smoothing passes: median {:.3} ms, best {:.3} ms per frame (single thread)",
+                "retarget {} vertices, {} controllers, k = 10, {name}, {} smoothing passes: median {median:.3} ms, best {best:.3} ms per frame (single thread)",
                 rig.vertex_count,
                 rig.controllers.len(),
                 rig.params.smoothing_passes,
-                samples[samples.len() / 2],
-                samples[0]
             );
         }
     }
@@ -104,21 +94,12 @@ fn time_tracking(name: &str, avatar: &AvatarMesh, set: &ControllerSet, layout: &
             _ => retargeter.use_source_render(&rig, &rest),
         }
         let mut out = retargeter.retarget(&rig, &frame);
-        let mut samples: Vec<f64> = (0..iterations)
-            .map(|_| {
-                let t = Instant::now();
-                retargeter.retarget_into(&rig, &frame, &mut out);
-                t.elapsed().as_secs_f64() * 1e3
-            })
-            .collect();
-        samples.sort_by(f64::total_cmp);
+        let (median, best) = time_ms(iterations, || retargeter.retarget_into(&rig, &frame, &mut out));
         println!(
-            "retarget {name} ({} vertices, {} controllers), translations from {}: median {:.3} ms, best {:.3} ms per frame (single thread)",
+            "retarget {name} ({} vertices, {} controllers), translations from {}: median {median:.3} ms, best {best:.3} ms per frame (single thread)",
             rig.vertex_count,
             rig.controllers.len(),
             if surface { "the source surface" } else { "sampled depth" },
-            samples[samples.len() / 2],
-            samples[0]
         );
     }
     Ok(())
