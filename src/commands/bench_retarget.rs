@@ -90,7 +90,7 @@ fn time_tracking(name: &str, avatar: &AvatarMesh, set: &ControllerSet, layout: &
     for surface in [false, true] {
         let mut retargeter = Retargeter::new(&rig, RetargetConfig::default());
         match SourceSurface::new(avatar, &rig, &rest) {
-            Some(s) if surface => retargeter.use_source_surface(&rig, &rest, s),
+            Some(s) if surface => retargeter.use_source_surface(&rig, s),
             _ => retargeter.use_source_render(&rig, &rest),
         }
         let mut out = retargeter.retarget(&rig, &frame);

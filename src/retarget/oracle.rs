@@ -413,7 +413,7 @@ pub fn run_case(avatar: &AvatarMesh, rig: &Rig, layout: &FaceLayout, deformation
     config.one_euro.enabled = false;
     let mut retargeter = Retargeter::new(rig, config);
     match SourceSurface::new(avatar, rig, &rest_render) {
-        Some(surface) => retargeter.use_source_surface(rig, &rest_render, surface),
+        Some(surface) => retargeter.use_source_surface(rig, surface),
         None => retargeter.use_source_render(rig, &rest_render),
     }
     let mesh = retargeter.retarget(rig, &frame);

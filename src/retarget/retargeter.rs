@@ -158,11 +158,10 @@ impl Retargeter {
     }
 
     /// Measures each controller's translation against the source render's exact surface
-    /// (`source_surface.rs` explains why) instead of its sampled depth: `surface` must be built from
-    /// the render of this rig's avatar with its camera. Also takes the "old" positions from `render`, as
-    /// [`Retargeter::use_source_render`], for the frames where it cannot be used.
-    pub fn use_source_surface(&mut self, rig: &Rig, render: &RenderOutput, surface: SourceSurface) {
-        self.use_source_render(rig, render);
+    /// (`source_surface.rs` explains why) instead of sampled depth and "old" positions: `surface` must be
+    /// built from the render of this rig's avatar with its camera ([`SourceSurface::new`] checks the
+    /// size). A controller whose pixels have no source point is untracked, as on background.
+    pub fn use_source_surface(&mut self, rig: &Rig, surface: SourceSurface) {
         let lifter = Lifter::new(&rig.camera, rig.camera.width);
         let (centre, mid) = (Vec2::new(0.5 * rig.camera.width as f32, 0.5 * rig.camera.height as f32), 0.5 * (rig.depth_range.near + rig.depth_range.far));
         let pixel = lifter.unproject(centre + Vec2::X, mid).distance(lifter.unproject(centre, mid));

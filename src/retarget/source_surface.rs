@@ -26,7 +26,6 @@ pub struct SourceSurface {
     size: u32,
     triangle: Vec<u32>,
     triangles: Vec<Triangle>,
-    eye: Vec3,
     lifter: Lifter,
 }
 
@@ -84,7 +83,7 @@ impl SourceSurface {
         if render.triangle.iter().any(|&t| t != BACKGROUND && t as usize >= triangles.len()) {
             return None;
         }
-        Some(SourceSurface { size, triangle: render.triangle.clone(), triangles, eye: rig.camera.eye(), lifter: Lifter::new(&rig.camera, size) })
+        Some(SourceSurface { size, triangle: render.triangle.clone(), triangles, lifter: Lifter::new(&rig.camera, size) })
     }
 
     /// The surface point at image pixel `s`: the ray through `s` met with the triangle of the pixel that
@@ -94,7 +93,9 @@ impl SourceSurface {
     pub fn point_at(&self, s: Vec2) -> Option<Vec3> {
         let n = self.size as i64;
         let (cx, cy) = (s.x.floor() as i64, s.y.floor() as i64);
-        let direction = (self.lifter.at_ndc_depth(s, 0.0) - self.eye).normalize_or_zero();
+        // The pixel's ray from its near to its far point, which holds for any projection P.
+        let origin = self.lifter.at_ndc_depth(s, -1.0);
+        let direction = (self.lifter.at_ndc_depth(s, 1.0) - origin).normalize_or_zero();
         let mut best: Option<(f32, Vec3)> = None;
         let mut tried = [BACKGROUND; 9];
         // The centre pixel first: its triangle usually contains s, and then no other is tried.
@@ -109,7 +110,7 @@ impl SourceSurface {
                 continue;
             }
             tried[i] = t;
-            let Some((outside, p)) = self.triangles[t as usize].intersect(self.eye, direction) else { continue };
+            let Some((outside, p)) = self.triangles[t as usize].intersect(origin, direction) else { continue };
             if best.is_none_or(|(b, _)| outside < b) {
                 best = Some((outside, p));
             }
