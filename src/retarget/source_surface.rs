@@ -124,11 +124,12 @@ impl SourceSurface {
     /// The 3-D translation at frame pixel `p` of the animated frame: at each pixel centre q of the 3×3
     /// pixels around the one containing `p`, the point the frame shows (q unprojected with its predicted
     /// depth) minus the source point its flow Φ(q) names ([`SourceSurface::point_at`]); no depth is
-    /// interpolated, so creases and vertices carry no sampling bias. Those translations are interpolated bilinearly at
-    /// `p` over the four centres around it, leaving out any farther than `tolerance` (avatar units) from
-    /// the block's component-wise median: a pixel across an occlusion edge, or one showing surface that
-    /// was hidden in the source view (Φ then names the occluder), moves with another part of the face.
-    /// With every inner centre left out, the median. `None` when no centre of the block has both ends.
+    /// interpolated, so creases and vertices carry no sampling bias. Those translations are interpolated
+    /// bilinearly at `p` over the four centres around it, leaving out any farther than `tolerance`
+    /// (avatar units) from the block's component-wise median: a pixel across an occlusion edge, or one
+    /// showing surface that was hidden in the source view (Φ then names the occluder), moves with another
+    /// part of the face. With every inner centre left out, the median. `None` when no centre of the block
+    /// has both ends.
     pub fn translation_at(&self, frame: &AnimatedFrame, lifter: &Lifter, range: &DepthRange, p: Vec2, tolerance: f32) -> Option<Vec3> {
         let size = frame.size as i64;
         if frame.depth.len() != (size * size) as usize || frame.flow_source_px.len() != frame.depth.len() {
@@ -194,7 +195,6 @@ fn component_median(values: &mut [Vec3]) -> Vec3 {
     }
     out
 }
-
 
 #[cfg(test)]
 mod tests {
