@@ -15,8 +15,8 @@ use vfa_geometry::AvatarMesh;
 use super::cache::rig_key;
 use super::controllers::{ControllerError, ControllerSet};
 use super::detour::{detour_ratios, mls_share};
-use super::linear_precision::apply_linear_precision;
-use super::rig::{Controller, Interpolation, Rig, RigParams, WeightMetric, RIG_FORMAT_VERSION};
+use super::linear_precision::{apply_linear_precision, LinearPrecisionReport};
+use super::rig::{Controller, Interpolation, Rig, RigParams, VertexWeights, WeightMetric, RIG_FORMAT_VERSION};
 use super::smoothing::smoothing_neighbours;
 use super::view::{Hidden, SourceView, ViewError};
 use super::weights::{euclidean_fields, nearest_controllers, regulariser_sq, rigid_component_fallback};
@@ -91,6 +91,25 @@ pub fn check_params(params: &RigParams) -> Result<(), BakeError> {
         return bad("render_size", params.render_size.to_string(), "in 16..=4096");
     }
     Ok(())
+}
+
+/// Turns the inverse-square `weights` into `interpolation`'s coefficients: for linear MLS, each vertex's
+/// share of the MLS fit from its detour ratio over the distance `fields` (`detour.rs`), none for the
+/// `fallback` vertices (they get one shared weight set afterwards; MLS would give them an affine field).
+/// `None` for inverse-square, which keeps the weights.
+pub fn apply_interpolation(
+    interpolation: Interpolation,
+    weights: &mut VertexWeights,
+    fields: &[Vec<f64>],
+    positions: &[Vec3],
+    controller_positions: &[Vec3],
+    fallback: &[u32],
+) -> Option<LinearPrecisionReport> {
+    let Interpolation::LinearMls { ridge, max_negative_mass, detour_start, detour_end } = interpolation else { return None };
+    let ratios = detour_ratios(fields, positions, controller_positions, weights);
+    let mut share: Vec<f32> = ratios.iter().map(|&r| mls_share(r, detour_start, detour_end)).collect();
+    fallback.iter().for_each(|&v| share[v as usize] = 0.0);
+    Some(apply_linear_precision(weights, positions, controller_positions, f64::from(ridge), f64::from(max_negative_mass), &share))
 }
 
 /// Places the set's controllers on the source view: visible ones in set order, and the hidden ones.
@@ -168,12 +187,7 @@ pub fn bake_rig_with_report(
     };
     let reg_sq = regulariser_sq(params.epsilon_in_edge_lengths, h);
     let (mut weights, fallback_vertices) = nearest_controllers(&fields, n, params.controllers_per_vertex, reg_sq);
-    if let Interpolation::LinearMls { ridge, max_negative_mass, detour_start, detour_end } = params.interpolation {
-        let ratios = detour_ratios(&fields, &mesh.positions, &controller_positions, &weights);
-        let mut share: Vec<f32> = ratios.iter().map(|&r| mls_share(r, detour_start, detour_end)).collect();
-        // The fallback vertices get one shared weight set below; MLS would give them an affine field.
-        fallback_vertices.iter().for_each(|&v| share[v as usize] = 0.0);
-        let report = apply_linear_precision(&mut weights, &mesh.positions, &controller_positions, f64::from(ridge), f64::from(max_negative_mass), &share);
+    if let Some(report) = apply_interpolation(params.interpolation, &mut weights, &fields, &mesh.positions, &controller_positions, &fallback_vertices) {
         log::info!(
             "linear-precision weights on {} vertices ({} with a raised ridge, {} kept inverse-square, {} giving way at surface gaps or the fallback)",
             report.vertices,

@@ -14,10 +14,9 @@ use anyhow::Context;
 use vfa_geometry::geodesic::{HeatGeodesics, HeatParams};
 use vfa_geometry::shapes::{icosphere, write_obj};
 
-use crate::avatar::detour::{detour_ratios, mls_share};
-use crate::avatar::linear_precision::apply_linear_precision;
+use crate::avatar::bake::apply_interpolation;
 use crate::avatar::weights::{nearest_controllers, regulariser_sq};
-use crate::avatar::{Interpolation, RigParams};
+use crate::avatar::RigParams;
 
 const CONTROLLERS: usize = 468;
 
@@ -47,12 +46,8 @@ pub fn bench_bake() -> anyhow::Result<()> {
             anyhow::ensure!(unreached.is_empty() && weights.weight.len() == n * params.controllers_per_vertex, "bake of the sphere left vertices unweighted");
             // The default interpolation's extra step: detour ratios and the MLS coefficients.
             let mls_started = Instant::now();
-            if let Interpolation::LinearMls { ridge, max_negative_mass, detour_start, detour_end } = params.interpolation {
-                let controller_positions: Vec<_> = sources.iter().map(|&v| mesh.positions[v as usize]).collect();
-                let share: Vec<f32> =
-                    detour_ratios(&fields, &mesh.positions, &controller_positions, &weights).iter().map(|&r| mls_share(r, detour_start, detour_end)).collect();
-                apply_linear_precision(&mut weights, &mesh.positions, &controller_positions, f64::from(ridge), f64::from(max_negative_mass), &share);
-            }
+            let controller_positions: Vec<_> = sources.iter().map(|&v| mesh.positions[v as usize]).collect();
+            apply_interpolation(params.interpolation, &mut weights, &fields, &mesh.positions, &controller_positions, &[]);
             let mls_s = mls_started.elapsed().as_secs_f64();
             println!(
                 "vfad bake {n:>6} vertices, {CONTROLLERS} controllers, {threads} thread(s): factor {factor_s:.3} s, \

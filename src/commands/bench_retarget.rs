@@ -81,7 +81,7 @@ pub fn bench_retarget(iterations: u32) -> anyhow::Result<()> {
 
 /// Per-frame retarget time on a real avatar's oracle frame (the smile), with the controllers' translations
 /// from sampled depth and from the source surface (`retarget/source_surface.rs`): the surface costs
-/// 16 pixels per controller.
+/// 9 pixels per controller.
 fn time_tracking(name: &str, avatar: &AvatarMesh, set: &ControllerSet, layout: &FaceLayout, iterations: u32) -> anyhow::Result<()> {
     let rig = bake_rig(avatar, set, &RigParams::default(), &|_, _| {})?;
     let rest = render_pose(avatar, &rig, &avatar.source.positions)?;

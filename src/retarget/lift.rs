@@ -19,7 +19,7 @@ pub const BACKGROUND_DEPTH_MAX: f32 = -1.0 + 1e-4;
 
 /// [`Camera::unproject`] with P⁻¹ and the inverse view computed once (they are 4×4 inverses, too dear to
 /// redo per controller), and multiplied together: one 4×4 product per point (the source-surface tracking
-/// lifts 16 pixels per controller).
+/// lifts 9 pixels per controller).
 #[derive(Debug, Clone, Copy)]
 pub struct Lifter {
     clip_from_camera: Mat4,
